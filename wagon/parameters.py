@@ -1,0 +1,441 @@
+"""Frozen, validated wagon parameters and the TOML presets they come from.
+
+A :class:`WagonParameters` mirrors the preset schema one-to-one: one frozen
+section dataclass per TOML table, one field per key, SI units in every key
+name. Everything is checked once, at construction; a value that passes is
+never re-checked downstream.
+
+Preset schema (``wagon/presets/*.toml``)::
+
+    extends = "paper"            # optional: start from another preset
+    description = "..."          # what the preset changes and why
+    [carbody]     mass_kg, pitch_inertia_kg_m2
+    [bogie]       mass_kg, pitch_inertia_kg_m2
+    [wheelset]    mass_kg, rolling_radius_m
+    [primary]     stiffness_n_per_m, damping_n_s_per_m
+    [secondary]   stiffness_n_per_m, damping_n_s_per_m
+    [geometry]    bogie_centre_distance_m, axle_distance_m, lever_arms = "half" | "full"
+    [track]       irregularity_depth_m, irregularity_wavelength_m, wheelset_delay = true | false
+    [environment] gravity_m_per_s2
+    [unused]      rail_mass_kg_per_m, sleeper_spacing_m, sleeper_width_m, half_sleeper_mass_kg
+
+Symbols (Yang, Wang & Zhao 2022, Table 1 and Eqs. (1)-(9)): m1, J1 car body;
+m2, J2 bogie frame; m3.. wheelsets; k2, c2 primary; k1, c1 secondary; l, L
+lever arms; R rolling radius; a, d irregularity depth and wavelength.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal, Mapping
+
+LeverArms = Literal["half", "full"]
+
+#: Hertz coefficient G = HERTZ_G_FACTOR * R**HERTZ_G_EXPONENT  [m/N^(2/3)], R in m.
+#: Source: the paper, Section 2.1 (G = 3.86 R^-0.115 x 10^-8).
+HERTZ_G_FACTOR = 3.86e-8
+HERTZ_G_EXPONENT = -0.115
+
+
+class ParameterError(ValueError):
+    """A parameter or preset is invalid; the message names the field and what was expected."""
+
+
+def _finite(path: str, value: Any, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{path}: expected a number ({unit}), got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{path}: expected a finite number ({unit}), got {value!r}")
+    return value
+
+
+def _positive(path: str, value: Any, unit: str) -> float:
+    value = _finite(path, value, unit)
+    if value <= 0.0:
+        raise ParameterError(f"{path}: expected a positive number ({unit}), got {value!r}")
+    return value
+
+
+def _non_negative(path: str, value: Any, unit: str) -> float:
+    value = _finite(path, value, unit)
+    if value < 0.0:
+        raise ParameterError(f"{path}: expected a number >= 0 ({unit}), got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body in bounce and pitch (car body, bogie frame)."""
+
+    mass_kg: float
+    pitch_inertia_kg_m2: float
+
+    def _check(self, section: str) -> None:
+        object.__setattr__(self, "mass_kg", _positive(f"{section}.mass_kg", self.mass_kg, "kg"))
+        object.__setattr__(
+            self,
+            "pitch_inertia_kg_m2",
+            _positive(f"{section}.pitch_inertia_kg_m2", self.pitch_inertia_kg_m2, "kg m^2"),
+        )
+
+
+@dataclass(frozen=True)
+class Wheelset:
+    """A wheelset in bounce only, with the rolling radius that sets the Hertz coefficient."""
+
+    mass_kg: float
+    rolling_radius_m: float
+
+    def _check(self, section: str) -> None:
+        object.__setattr__(self, "mass_kg", _positive(f"{section}.mass_kg", self.mass_kg, "kg"))
+        object.__setattr__(
+            self, "rolling_radius_m", _positive(f"{section}.rolling_radius_m", self.rolling_radius_m, "m")
+        )
+
+
+@dataclass(frozen=True)
+class Suspension:
+    """A linear vertical spring-damper (one per suspension point)."""
+
+    stiffness_n_per_m: float
+    damping_n_s_per_m: float
+
+    def _check(self, section: str) -> None:
+        object.__setattr__(
+            self, "stiffness_n_per_m", _positive(f"{section}.stiffness_n_per_m", self.stiffness_n_per_m, "N/m")
+        )
+        object.__setattr__(
+            self,
+            "damping_n_s_per_m",
+            _non_negative(f"{section}.damping_n_s_per_m", self.damping_n_s_per_m, "N s/m"),
+        )
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Longitudinal geometry.
+
+    ``lever_arms = "half"`` (default, DESIGN.md 1.2) uses half the printed
+    distances as lever arms from each body's centre; ``"full"`` uses the
+    printed distances literally, as the paper's symbols read.
+    """
+
+    bogie_centre_distance_m: float
+    axle_distance_m: float
+    lever_arms: LeverArms = "half"
+
+    def _check(self, section: str) -> None:
+        object.__setattr__(
+            self,
+            "bogie_centre_distance_m",
+            _positive(f"{section}.bogie_centre_distance_m", self.bogie_centre_distance_m, "m"),
+        )
+        object.__setattr__(
+            self, "axle_distance_m", _positive(f"{section}.axle_distance_m", self.axle_distance_m, "m")
+        )
+        if self.lever_arms not in ("half", "full"):
+            raise ParameterError(f"{section}.lever_arms: expected \"half\" or \"full\", got {self.lever_arms!r}")
+
+
+@dataclass(frozen=True)
+class Track:
+    """Cosine irregularity: depth ``a``, wavelength ``d``, and whether wheels see it delayed."""
+
+    irregularity_depth_m: float
+    irregularity_wavelength_m: float
+    wheelset_delay: bool = True
+
+    def _check(self, section: str) -> None:
+        object.__setattr__(
+            self,
+            "irregularity_depth_m",
+            _non_negative(f"{section}.irregularity_depth_m", self.irregularity_depth_m, "m"),
+        )
+        object.__setattr__(
+            self,
+            "irregularity_wavelength_m",
+            _positive(f"{section}.irregularity_wavelength_m", self.irregularity_wavelength_m, "m"),
+        )
+        if not isinstance(self.wheelset_delay, bool):
+            raise ParameterError(f"{section}.wheelset_delay: expected true or false, got {self.wheelset_delay!r}")
+
+
+@dataclass(frozen=True)
+class Environment:
+    gravity_m_per_s2: float
+
+    def _check(self, section: str) -> None:
+        object.__setattr__(
+            self, "gravity_m_per_s2", _non_negative(f"{section}.gravity_m_per_s2", self.gravity_m_per_s2, "m/s^2")
+        )
+
+
+@dataclass(frozen=True)
+class Unused:
+    """Table 1 data the paper's equations do not use (kept for the record, never read by a model)."""
+
+    rail_mass_kg_per_m: float
+    sleeper_spacing_m: float
+    sleeper_width_m: float
+    half_sleeper_mass_kg: float
+
+    def _check(self, section: str) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _non_negative(f"{section}.{f.name}", getattr(self, f.name), "SI"))
+
+
+_SECTIONS: dict[str, type] = {
+    "carbody": Body,
+    "bogie": Body,
+    "wheelset": Wheelset,
+    "primary": Suspension,
+    "secondary": Suspension,
+    "geometry": Geometry,
+    "track": Track,
+    "environment": Environment,
+    "unused": Unused,
+}
+
+
+@dataclass(frozen=True)
+class WagonParameters:
+    """All physical parameters of the wagon, validated at construction.
+
+    Sections and keys follow the preset schema (module docstring). Derived
+    quantities used by the models are properties, so they cannot drift from
+    the data they come from.
+    """
+
+    carbody: Body
+    bogie: Body
+    wheelset: Wheelset
+    primary: Suspension
+    secondary: Suspension
+    geometry: Geometry
+    track: Track
+    environment: Environment
+    unused: Unused
+    name: str = "custom"
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        for section, cls in _SECTIONS.items():
+            value = getattr(self, section)
+            if not isinstance(value, cls):
+                raise ParameterError(f"{section}: expected a {cls.__name__} section, got {type(value).__name__}")
+            value._check(section)
+
+    # -- derived quantities (SI) -------------------------------------------------
+    @property
+    def secondary_lever_arm_m(self) -> float:
+        """``l``: lever arm of the secondary suspensions from the car body centre [m]."""
+        d = self.geometry.bogie_centre_distance_m
+        return 0.5 * d if self.geometry.lever_arms == "half" else d
+
+    @property
+    def primary_lever_arm_m(self) -> float:
+        """``L``: lever arm of the primary suspensions from the bogie centre [m]."""
+        d = self.geometry.axle_distance_m
+        return 0.5 * d if self.geometry.lever_arms == "half" else d
+
+    @property
+    def hertz_coefficient(self) -> float:
+        """``G = 3.86 R^-0.115 1e-8`` [m/N^(2/3)] (paper, Section 2.1)."""
+        return HERTZ_G_FACTOR * self.wheelset.rolling_radius_m**HERTZ_G_EXPONENT
+
+    # -- conversion ----------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Nested dict in the preset schema (no ``extends``), TOML/JSON ready."""
+        out: dict[str, Any] = {"name": self.name, "description": self.description}
+        for section in _SECTIONS:
+            out[section] = dataclasses.asdict(getattr(self, section))
+        return out
+
+    def to_toml(self) -> str:
+        """The resolved parameters as a self-contained TOML preset."""
+        lines = [f"name = {_toml_value(self.name)}", f"description = {_toml_value(self.description)}"]
+        for section in _SECTIONS:
+            lines.append("")
+            lines.append(f"[{section}]")
+            for key, value in dataclasses.asdict(getattr(self, section)).items():
+                lines.append(f"{key} = {_toml_value(value)}")
+        return "\n".join(lines) + "\n"
+
+    def replace(self, overrides: Mapping[str, Any]) -> "WagonParameters":
+        """A validated copy with ``{"section.key": value}`` overrides applied."""
+        data = self.to_dict()
+        for dotted, value in overrides.items():
+            section, key = _split_key(dotted)
+            data[section][key] = value
+        return from_dict(data, name=data["name"])
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    escaped = str(value).replace("\\", "\\\\").replace('"', '\\"')
+    return f'"{escaped}"'
+
+
+def _suggest(word: str, options: list[str]) -> str:
+    close = difflib.get_close_matches(word, options, n=1)
+    return f" (did you mean {close[0]!r}?)" if close else f" (expected one of: {', '.join(options)})"
+
+
+def _split_key(dotted: str) -> tuple[str, str]:
+    if dotted.count(".") != 1:
+        raise ParameterError(f"{dotted!r}: expected a key of the form section.key, e.g. carbody.mass_kg")
+    section, key = dotted.split(".")
+    if section not in _SECTIONS:
+        raise ParameterError(f"{dotted}: unknown section {section!r}{_suggest(section, list(_SECTIONS))}")
+    names = [f.name for f in fields(_SECTIONS[section])]
+    if key not in names:
+        raise ParameterError(f"{dotted}: unknown key {key!r}{_suggest(key, names)}")
+    return section, key
+
+
+def from_dict(data: Mapping[str, Any], name: str = "custom") -> WagonParameters:
+    """Build parameters from a nested dict in the preset schema.
+
+    Unknown sections or keys, and missing ones, are errors naming the field.
+    """
+    allowed_top = set(_SECTIONS) | {"name", "description", "extends"}
+    for top in data:
+        if top not in allowed_top:
+            raise ParameterError(f"{top}: unknown section{_suggest(top, sorted(allowed_top))}")
+    sections: dict[str, Any] = {}
+    for section, cls in _SECTIONS.items():
+        table = data.get(section)
+        if not isinstance(table, Mapping):
+            raise ParameterError(f"{section}: missing section (expected a [{section}] table)")
+        names = [f.name for f in fields(cls)]
+        for key in table:
+            if key not in names:
+                raise ParameterError(f"{section}.{key}: unknown key{_suggest(key, names)}")
+        required = [f.name for f in fields(cls) if f.default is dataclasses.MISSING]
+        for key in required:
+            if key not in table:
+                raise ParameterError(f"{section}.{key}: missing (required)")
+        sections[section] = cls(**dict(table))
+    return WagonParameters(
+        **sections,
+        name=str(data.get("name", name)),
+        description=str(data.get("description", "")),
+    )
+
+
+def _merge(base: dict[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+    out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in base.items()}
+    for key, value in top.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = {**out[key], **value}
+        else:
+            out[key] = value
+    return out
+
+
+def _resolve(data: Mapping[str, Any], origin: str, seen: tuple[str, ...]) -> dict[str, Any]:
+    parent = data.get("extends")
+    if parent is None:
+        return dict(data)
+    if not isinstance(parent, str):
+        raise ParameterError(f"{origin}: extends: expected a preset name, got {parent!r}")
+    if parent in seen:
+        raise ParameterError(f"{origin}: extends: cycle through preset {parent!r}")
+    base = _resolve(_read_preset_table(parent), parent, seen + (parent,))
+    merged = _merge(base, {k: v for k, v in data.items() if k != "extends"})
+    return merged
+
+
+def preset_names() -> list[str]:
+    """Names of the presets shipped in ``wagon/presets``."""
+    folder = resources.files("wagon") / "presets"
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _read_preset_table(name: str) -> dict[str, Any]:
+    names = preset_names()
+    if name not in names:
+        raise ParameterError(f"preset: unknown preset {name!r}{_suggest(name, names)}")
+    text = (resources.files("wagon") / "presets" / f"{name}.toml").read_text(encoding="utf-8")
+    return tomllib.loads(text)
+
+
+def load_preset(name: str = "paper") -> WagonParameters:
+    """Load a shipped preset by name (``extends`` resolved)."""
+    data = _resolve(_read_preset_table(name), name, (name,))
+    return from_dict(data, name=name)
+
+
+def load_params_file(path: str | Path) -> WagonParameters:
+    """Load parameters from a TOML file in the preset schema (may ``extends`` a shipped preset)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"params: cannot read {str(path)!r}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"params: {str(path)!r} is not valid TOML: {exc}") from None
+    return from_dict(_resolve(data, str(path), ()), name=path.stem)
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse one ``section.key=value`` override; the value is read as a TOML value.
+
+    Bare words that are not TOML (``lever_arms=full``) are taken as strings.
+    """
+    if "=" not in text:
+        raise ParameterError(f"--set {text!r}: expected section.key=value")
+    dotted, raw = (part.strip() for part in text.split("=", 1))
+    _split_key(dotted)
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return dotted, value
+
+
+def resolve_parameters(
+    preset: str | None = None,
+    params_file: str | Path | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+) -> WagonParameters:
+    """The one way every entry point builds parameters: preset or file, then ``--set`` overrides."""
+    if preset is not None and params_file is not None:
+        raise ParameterError("preset/params: give either a preset name or a parameter file, not both")
+    params = load_params_file(params_file) if params_file is not None else load_preset(preset or "paper")
+    if overrides:
+        params = params.replace(dict(parse_override(o) for o in overrides))
+    return params
+
+
+__all__ = [
+    "Body",
+    "Environment",
+    "Geometry",
+    "ParameterError",
+    "Suspension",
+    "Track",
+    "Unused",
+    "WagonParameters",
+    "Wheelset",
+    "from_dict",
+    "load_params_file",
+    "load_preset",
+    "parse_override",
+    "preset_names",
+    "resolve_parameters",
+]
