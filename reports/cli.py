@@ -1,0 +1,198 @@
+"""``wagon-study``: the command line, the top of the stack.
+
+Subcommands here: ``params``, ``static``, ``modes``, ``simulate``. The
+analysis subcommands (orbit, lyapunov, sweep, ...) register themselves from
+``reports.cli_analyses``; the report from ``reports.cli_report``.
+
+Every input is checked before any computation; a bad value exits with code 2
+and one line naming the field.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import importlib
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from comparison.registry import build_model
+from reports.cli_common import (
+    EXIT_USAGE,
+    UsageError,
+    check_positive,
+    check_speed_kmh,
+    model_from_args,
+    model_parent,
+    parameters_from_args,
+    preset_parent,
+    print_json,
+)
+from wagon.model import contact_names, m_s_to_kmh, state_names
+from wagon.parameters import preset_names
+
+#: Modules that add subcommands with ``register(subparsers, parents)``; absent ones are skipped.
+SUBCOMMAND_MODULES = ("reports.cli_analyses", "reports.cli_report", "benchmarks.cli")
+
+
+def _cmd_params(args: argparse.Namespace) -> int:
+    if args.list:
+        for name in preset_names():
+            print(name)
+        return 0
+    params = parameters_from_args(args)
+    if args.json:
+        print_json(params.to_dict())
+    else:
+        sys.stdout.write(params.to_toml())
+    return 0
+
+
+def _build(args: argparse.Namespace):
+    params = parameters_from_args(args)
+    choice = model_from_args(args)
+    return build_model(choice.engine, params, choice.model, kinematics=choice.kinematics)
+
+
+def _cmd_static(args: argparse.Namespace) -> int:
+    model = _build(args)
+    eq = model.static_equilibrium()
+    payload = {
+        "state_names": list(model.state_names[: model.n_dof]),
+        "x": [float(v) for v in eq.q],
+        "contact_forces_n": [float(v) for v in eq.contact_forces],
+        "residual": float(eq.residual),
+        "engine": model.engine,
+        "model": model.model,
+        "kinematics": model.kinematics,
+    }
+    if args.json:
+        print_json(payload)
+    else:
+        print(f"static equilibrium ({model.engine}, {model.model}, {model.kinematics} kinematics; SI, positive down)")
+        for name, value in zip(payload["state_names"], payload["x"], strict=True):
+            unit = "rad" if name.endswith("pitch") else "m"
+            print(f"  {name:<16s} {value: .9e} {unit}")
+        for i, f in enumerate(payload["contact_forces_n"]):
+            print(f"  contact{i + 1:<9d} {f: .9e} N")
+        print(f"  relative residual {payload['residual']:.2e}")
+    return 0
+
+
+def _cmd_modes(args: argparse.Namespace) -> int:
+    model = _build(args)
+    modes = model.linear_modes()
+    payload = {
+        "frequencies_hz": [float(v) for v in modes.frequencies_hz],
+        "damping_ratios": [float(v) for v in modes.damping_ratios],
+        "engine": model.engine,
+        "model": model.model,
+        "kinematics": model.kinematics,
+    }
+    if args.json:
+        print_json(payload)
+    else:
+        print(f"linear modes about static equilibrium ({model.engine}, {model.model}, {model.kinematics})")
+        print("  f = |lambda|/2pi [Hz]   zeta = -Re(lambda)/|lambda|")
+        for f, z in zip(payload["frequencies_hz"], payload["damping_ratios"], strict=True):
+            print(f"  {f:12.6f}   {z:.6f}")
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    speed = check_speed_kmh(args.speed)
+    duration = check_positive(args.duration, "duration", "s")
+    dt_out = check_positive(args.dt_out, "dt-out", "s")
+    if dt_out > duration:
+        raise UsageError(f"dt-out: expected at most the duration ({duration:g} s), got {args.dt_out!r}")
+    out = Path(args.out)
+    if not out.parent.exists():
+        raise UsageError(f"out: folder {str(out.parent)!r} does not exist")
+    model = _build(args)
+    n = int(np.floor(duration / dt_out + 1e-9))
+    t_eval = np.arange(n + 1) * dt_out
+    y0 = model.static_equilibrium().state()
+    start = time.perf_counter()
+    traj = model.simulate(y0, t_eval, speed)
+    wall = time.perf_counter() - start
+    header = ["t", *state_names(model.model), *contact_names(model.model)]
+    with out.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        for row in np.column_stack([traj.t, traj.y, traj.contact_forces]):
+            writer.writerow([repr(float(v)) for v in row])
+    print(
+        f"{traj.status.value}: {model.engine} {model.model} ({model.kinematics}) at {m_s_to_kmh(speed):g} km/h, "
+        f"{traj.t[-1] if traj.t.size else 0.0:g} s simulated in {wall:.2f} s wall, {traj.t.size} rows -> {out}"
+        + (f" ({traj.message})" if traj.message else "")
+    )
+    return 0 if traj.status.ok else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="wagon-study",
+        description="Exudyn vs reference-ODE validation study of a freight wagon's nonlinear vertical vibration "
+        "(Yang, Wang & Zhao, ERA 30(12), 2022). SI units inside; km/h and mm at the edges.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    params_p = preset_parent()
+    both = [params_p, model_parent()]
+
+    p = sub.add_parser("params", parents=[params_p], help="print the resolved parameters")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="print as JSON")
+    fmt.add_argument("--toml", action="store_true", help="print as TOML (default)")
+    p.add_argument("--list", action="store_true", help="list the shipped presets and exit")
+    p.set_defaults(func=_cmd_params)
+
+    p = sub.add_parser("static", parents=both, help="static equilibrium on flat track (SI, positive down)")
+    p.add_argument("--json", action="store_true", help="print {state_names, x, contact_forces_n} as JSON")
+    p.set_defaults(func=_cmd_static)
+
+    p = sub.add_parser(
+        "modes",
+        parents=both,
+        help="linear modes about static equilibrium: undamped natural frequency |lambda|/2pi and "
+        "damping ratio zeta = -Re(lambda)/|lambda| of the damped eigenvalues, sorted by frequency",
+    )
+    p.add_argument("--json", action="store_true", help="print {frequencies_hz, damping_ratios} as JSON")
+    p.set_defaults(func=_cmd_modes)
+
+    p = sub.add_parser(
+        "simulate",
+        parents=both,
+        help="time history from static equilibrium; CSV of t, states, velocities, contact forces (SI)",
+    )
+    p.add_argument("--speed", required=True, help="train speed [km/h]")
+    p.add_argument("--duration", required=True, help="simulated time [s]")
+    p.add_argument("--dt-out", default="0.001", help="output interval [s] (default 0.001)")
+    p.add_argument("--out", required=True, metavar="FILE.csv", help="CSV file to write")
+    p.set_defaults(func=_cmd_simulate)
+
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name is None or not (name == exc.name or name.startswith(exc.name + ".")):
+                raise
+            continue
+        module.register(sub, both)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"wagon-study {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())
