@@ -1,0 +1,97 @@
+"""One conformance test every registered model passes: the numbered rules of ``wagon.model.Model``.
+
+Runs on every engine in the registry, both models, and every kinematics the engine supports.
+"""
+
+import numpy as np
+import pytest
+
+from comparison.registry import ENGINE_KINEMATICS, build_model
+from wagon.model import N_WHEELS, Model, Status, state_names
+from wagon.parameters import load_preset
+
+CASES = [(e, m, k) for e, kins in ENGINE_KINEMATICS.items() for m in ("quarter", "half") for k in kins]
+SPEED = 100 / 3.6  # m/s, the paper's headline speed
+
+
+@pytest.fixture(scope="module", params=CASES, ids=lambda c: "-".join(c))
+def case(request):
+    engine, model, kin = request.param
+    return build_model(engine, load_preset("paper"), model, kinematics=kin)
+
+
+def test_rule_1_names_and_shapes(case):
+    assert isinstance(case, Model)
+    assert case.state_names == state_names(case.model)
+    assert case.n_dof == len(case.state_names) // 2
+    assert case.n_wheels == N_WHEELS[case.model]
+
+
+def test_rule_2_static_equilibrium(case):
+    eq = case.static_equilibrium()
+    # DESIGN.md/issue 2: residual below 1e-9 of the weights
+    assert eq.residual < 1e-9
+    assert eq.q.shape == (case.n_dof,) and eq.contact_forces.shape == (case.n_wheels,)
+    # every wheel loaded, displacements downward (gravity positive down)
+    assert np.all(eq.contact_forces > 0.0)
+    assert eq.q[0] > 0.0
+
+
+def test_rule_3_linear_modes_sorted(case):
+    modes = case.linear_modes()
+    assert modes.frequencies_hz.shape == (case.n_dof,)
+    assert np.all(np.diff(modes.frequencies_hz) >= 0.0)
+    assert np.all((modes.damping_ratios > 0.0) & (modes.damping_ratios < 1.0))
+
+
+def test_rule_4_simulate_hits_t_eval_and_is_pure(case):
+    y0 = case.static_equilibrium().state()
+    t_eval = np.array([0.0, 0.0137, 0.1, 0.2503, 0.4])
+    a = case.simulate(y0, t_eval, SPEED)
+    b = case.simulate(y0, t_eval, SPEED)
+    assert a.status is Status.SUCCESS, a.message
+    np.testing.assert_array_equal(a.t, t_eval)
+    assert a.y.shape == (t_eval.size, 2 * case.n_dof)
+    assert a.contact_forces.shape == (t_eval.size, case.n_wheels)
+    np.testing.assert_array_equal(a.y, b.y)  # rule 4/8: no hidden state between calls
+    np.testing.assert_allclose(a.y[0], y0, rtol=0, atol=1e-14)
+    assert np.all(a.contact_forces >= 0.0)
+
+
+def test_rule_4_flat_track_keeps_static_state(case):
+    flat = build_model(case.engine, load_preset("paper").replace({"track.irregularity_depth_m": 0.0}), case.model,
+                       kinematics=case.kinematics)
+    y0 = flat.static_equilibrium().state()
+    traj = flat.simulate(y0, np.array([0.0, 0.5]), SPEED)
+    # static residual 1e-9 of the weights over 0.5 s gives drifts far below 1 nm
+    np.testing.assert_allclose(traj.y[-1], y0, rtol=0, atol=1e-9)
+
+
+def test_rule_5_failure_is_a_status(case):
+    y0 = case.static_equilibrium().state()
+    y0[0] = np.nan
+    traj = case.simulate(y0, np.array([0.0, 0.1]), SPEED)
+    assert traj.status is Status.BLOWUP
+    res = case.flow(y0[None, :], 0.0, 0.1, SPEED)
+    assert res.status is Status.BLOWUP
+
+
+def test_rule_6_flow_rows_are_independent_and_match_simulate(case):
+    y0 = case.static_equilibrium().state()
+    y1 = y0.copy()
+    y1[case.n_dof] += 1e-3  # a car-body velocity kick
+    T = 10.8 / SPEED
+    both = case.flow(np.vstack([y0, y1]), 0.0, T, SPEED)
+    one = case.flow(y1[None, :], 0.0, T, SPEED)
+    assert both.status is Status.SUCCESS
+    np.testing.assert_array_equal(both.y[1], one.y[0])
+    sim = case.simulate(y0, np.array([0.0, T]), SPEED)
+    # flow and simulate use the same steps; identical up to rounding of the step sequence
+    np.testing.assert_allclose(both.y[0], sim.y[-1], rtol=0, atol=1e-12 * (1 + np.abs(sim.y[-1])).max())
+
+
+def test_rule_7_invalid_speed_raises_before_integrating(case):
+    y0 = case.static_equilibrium().state()
+    for bad in (0.0, -1.0, np.nan, np.inf):
+        with pytest.raises(ValueError, match="speed"):
+            case.simulate(y0, np.array([0.0, 0.1]), bad)
