@@ -167,10 +167,10 @@ def build_parser() -> argparse.ArgumentParser:
         parents=both,
         help="time history from static equilibrium; CSV of t, states, velocities, contact forces (SI)",
     )
-    p.add_argument("--speed", required=True, help="train speed [km/h]")
-    p.add_argument("--duration", required=True, help="simulated time [s]")
+    p.add_argument("--speed", default="100", help="train speed [km/h] (default 100)")
+    p.add_argument("--duration", default="60", help="simulated time [s] (default 60)")
     p.add_argument("--dt-out", default="0.001", help="output interval [s] (default 0.001)")
-    p.add_argument("--out", required=True, metavar="FILE.csv", help="CSV file to write")
+    p.add_argument("--out", default="wagon-simulate.csv", metavar="FILE.csv", help="CSV file to write (default wagon-simulate.csv)")
     p.set_defaults(func=_cmd_simulate)
 
     for name in SUBCOMMAND_MODULES:
