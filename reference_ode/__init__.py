@@ -1,0 +1,47 @@
+"""The paper's equations implemented directly: matrices, right-hand sides, statics, modes, RK4.
+
+Public API
+----------
+build_model(params, model="quarter", *, kinematics="paper", solver=None) -> ReferenceModel
+assemble(params, model) -> Matrices            (M, C, K, H, Fg of the paper's Eq. (1))
+topology(params, model) -> Topology            (bodies and spring-dampers, DESIGN.md 1.2)
+newton(residual, jacobian, x0, ...) -> NewtonResult
+"""
+
+from __future__ import annotations
+
+from reference_ode.matrices import Matrices, Topology, assemble, topology
+from reference_ode.model import ReferenceModel
+from reference_ode.newton import NewtonResult, newton
+from wagon.model import SolverSettings
+from wagon.parameters import WagonParameters
+
+
+def build_model(
+    params: WagonParameters,
+    model: str = "quarter",
+    *,
+    kinematics: str | None = "paper",
+    solver: SolverSettings | None = None,
+) -> ReferenceModel:
+    """The reference model of ``params`` ("quarter" or "half").
+
+    Parameters
+    ----------
+    params : WagonParameters
+    model : {"quarter", "half"}
+    kinematics : {"paper", "exact"} or None
+        ``None`` means the default, ``"paper"`` (the paper's small-angle matrices).
+    solver : SolverSettings or None
+        ``None`` means ``SolverSettings()``: compiled RK4 with ``max_step_s = 1e-4`` s
+        (accuracy: ``reference_ode.model`` module docstring).
+    """
+    return ReferenceModel(
+        params=params,
+        model=model,
+        kinematics=kinematics or "paper",
+        solver=solver if solver is not None else SolverSettings(),
+    )
+
+
+__all__ = ["Matrices", "NewtonResult", "ReferenceModel", "Topology", "assemble", "build_model", "newton", "topology"]

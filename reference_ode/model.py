@@ -1,0 +1,361 @@
+"""``ReferenceModel``: the paper's equations as a :class:`wagon.model.Model` and ``TangentModel``.
+
+Integrators
+-----------
+``solver.method = "rk4"`` (default): compiled classical RK4 with the fixed step
+``h = T / N``, ``T = d / V`` the forcing period and
+``N = steps_per_period(T, solver.max_step_s)``, on the grid ``t0 + k h``.
+Outputs off the grid are reached by a partial step from the last grid point.
+
+``solver.method = "dop853"``: scipy's adaptive DOP853 with ``solver.rtol`` and
+``solver.atol``, restarted at every wheel's entry into the irregularity
+(where ``eta''`` jumps), for verification.
+
+Accuracy of the default ``max_step_s = 1e-4`` s (measured against DOP853 at
+``rtol = 1e-12``, ``atol = 1e-14``; ``benchmarks/reference_convergence.py``):
+see :data:`DEFAULT_STEP_ACCURACY`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from reference_ode import kernels
+from reference_ode.matrices import GROUND, Matrices, Topology, assemble, topology
+from reference_ode.newton import newton
+from wagon.model import (
+    BLOWUP_BOUND,
+    N_WHEELS,
+    FlowResult,
+    Kinematics,
+    LinearModes,
+    ModelKind,
+    SolverSettings,
+    StaticEquilibrium,
+    Status,
+    Trajectory,
+    check_speed,
+    dof_names,
+    state_names,
+    steps_per_period,
+)
+from wagon.parameters import WagonParameters
+from wagon.track import forcing_period_s, wheel_offsets_m
+
+#: Static equilibrium is accepted below this residual (max-norm / largest weight);
+#: the Newton iteration itself aims at rounding level.
+STATIC_TOL = 1.0e-9
+_NEWTON_TARGET = 1.0e-13
+
+#: Measured accuracy of RK4 at max_step_s = 1e-4 s (filled from the convergence study,
+#: see the module docstring): a sentence for reports.
+DEFAULT_STEP_ACCURACY = (
+    "RK4 at max_step 1e-4 s vs DOP853 (rtol 1e-12): see benchmarks/reference_convergence.py"
+)
+
+_METHODS = ("rk4", "dop853")
+
+
+def make_system(params: WagonParameters, model: str, kinematics: str, *, flat: bool = False) -> kernels.System:
+    """The compiled description of ``model`` (``flat=True``: zero irregularity depth)."""
+    topo = topology(params, model)
+    mats = assemble(params, model)
+    minv = 1.0 / np.diag(mats.M)
+    el_dof = np.full((len(topo.elements), 4), -1, dtype=np.int64)
+    el_par = np.zeros((len(topo.elements), 4))
+    for e, el in enumerate(topo.elements):
+        a = topo.bodies[el.body_a]
+        el_dof[e, 0], el_dof[e, 1] = a.z_dof, a.pitch_dof
+        if el.body_b != GROUND:
+            b = topo.bodies[el.body_b]
+            el_dof[e, 2], el_dof[e, 3] = b.z_dof, b.pitch_dof
+        el_par[e] = (el.lever_a_m, el.lever_b_m, el.stiffness_n_per_m, el.damping_n_s_per_m)
+    return kernels.System(
+        kinematics=kernels.PAPER if kinematics == "paper" else kernels.EXACT,
+        minv=minv,
+        gacc=minv * mats.Fg,
+        mc=minv[:, None] * mats.C,
+        mk=minv[:, None] * mats.K,
+        wheel_dof=np.array(topo.wheel_dofs, dtype=np.int64),
+        offsets=np.asarray(wheel_offsets_m(params, model), dtype=float),
+        hertz_g=float(params.hertz_coefficient),
+        depth=0.0 if flat else float(params.track.irregularity_depth_m),
+        wavelength=float(params.track.irregularity_wavelength_m),
+        el_dof=el_dof,
+        el_par=el_par,
+    )
+
+
+@dataclass(frozen=True)
+class ReferenceModel:
+    """The wagon of DESIGN.md 1 integrated directly (implements ``Model`` and ``TangentModel``).
+
+    Build with :func:`reference_ode.build_model`. Pure: every call depends
+    only on the construction arguments and its own arguments.
+    """
+
+    params: WagonParameters
+    model: ModelKind = "quarter"
+    kinematics: Kinematics = "paper"
+    solver: SolverSettings = field(default_factory=SolverSettings)
+    engine: str = "reference"
+
+    def __post_init__(self) -> None:
+        dof_names(self.model)  # raises ValueError for an unknown model
+        if self.kinematics not in ("paper", "exact"):
+            raise ValueError(f"kinematics: expected 'paper' or 'exact', got {self.kinematics!r}")
+        if self.solver.method not in _METHODS:
+            raise ValueError(f"solver.method: reference supports {' or '.join(_METHODS)}, got {self.solver.method!r}")
+        object.__setattr__(self, "_system", make_system(self.params, self.model, self.kinematics))
+        object.__setattr__(self, "_flat", make_system(self.params, self.model, self.kinematics, flat=True))
+
+    # -- description -----------------------------------------------------------------
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return state_names(self.model)
+
+    @property
+    def n_dof(self) -> int:
+        return len(dof_names(self.model))
+
+    @property
+    def n_wheels(self) -> int:
+        return N_WHEELS[self.model]
+
+    @property
+    def matrices(self) -> Matrices:
+        """The paper's ``M, C, K, H, F_g`` of this model (small-angle)."""
+        return assemble(self.params, self.model)
+
+    @property
+    def topology(self) -> Topology:
+        return topology(self.params, self.model)
+
+    def step_size(self, speed_m_s: float) -> float:
+        """The RK4 step ``h = T / N`` [s] used at ``speed_m_s``."""
+        period = forcing_period_s(self.params, check_speed(speed_m_s))
+        return period / steps_per_period(period, self.solver.max_step_s)
+
+    # -- pointwise evaluations (for tests and analyses) --------------------------------
+    def rhs(self, t: float, y: np.ndarray, speed_m_s: float) -> np.ndarray:
+        """``dy/dt``, shape (2 n_dof,)."""
+        out = np.empty(2 * self.n_dof)
+        kernels.rhs(self._system, float(t), self._state(y), float(speed_m_s), out)
+        return out
+
+    def jacobian(self, t: float, y: np.ndarray, speed_m_s: float) -> np.ndarray:
+        """Exact ``d(dy/dt)/dy``, shape (2 n_dof, 2 n_dof)."""
+        out = np.empty((2 * self.n_dof, 2 * self.n_dof))
+        kernels.jacobian(self._system, float(t), self._state(y), float(speed_m_s), out)
+        return out
+
+    def contact_forces(self, t: float, y: np.ndarray, speed_m_s: float) -> np.ndarray:
+        """Wheel-rail forces [N], shape (n_wheels,), leading wheel first."""
+        out = np.empty(self.n_wheels)
+        kernels.contact_forces(self._system, float(t), self._state(y), float(speed_m_s), out)
+        return out
+
+    # -- statics and linearisation ---------------------------------------------------
+    def _static_force(self, q: np.ndarray) -> np.ndarray:
+        """Generalized force ``Q(q, v=0)`` on flat track [N, N m], shape (n,)."""
+        n = self.n_dof
+        y = np.concatenate([q, np.zeros(n)])
+        out = np.empty(2 * n)
+        kernels.rhs(self._flat, 0.0, y, 1.0, out)
+        return out[n:] / self._flat.minv
+
+    def _static_stiffness(self, q: np.ndarray) -> np.ndarray:
+        """``dQ/dq`` at ``v = 0`` on flat track, shape (n, n)."""
+        n = self.n_dof
+        y = np.concatenate([q, np.zeros(n)])
+        out = np.empty((2 * n, 2 * n))
+        kernels.jacobian(self._flat, 0.0, y, 1.0, out)
+        return out[n:, :n] / self._flat.minv[:, None]
+
+    def static_equilibrium(self) -> StaticEquilibrium:
+        """Newton's method on flat track with the exact Jacobian (DESIGN.md 1.3: solved, never guessed).
+
+        The start is the linear solution with every contact replaced by its
+        Hertz stiffness at the mean wheel load; Newton then solves the
+        nonlinear equations to rounding level. The residual is
+        ``max |Q| / max(F_g)``; below ``STATIC_TOL`` it is accepted.
+
+        Raises
+        ------
+        RuntimeError
+            If Newton does not reach ``STATIC_TOL`` (a parameter set with no
+            equilibrium is a configuration error, not a batch failure).
+        """
+        mats = assemble(self.params, self.model)
+        weight = float(np.max(mats.Fg))
+        mean_load = float(np.sum(mats.Fg)) / self.n_wheels
+        k_hertz = 1.5 * mean_load ** (1.0 / 3.0) / self.params.hertz_coefficient
+        q0 = np.linalg.solve(mats.K + k_hertz * mats.H @ mats.H.T, mats.Fg)
+        res = newton(self._static_force, self._static_stiffness, q0, scale=weight, tol=_NEWTON_TARGET)
+        if not res.residual <= STATIC_TOL:
+            raise RuntimeError(
+                f"static equilibrium: Newton stopped at residual {res.residual:.3g} > {STATIC_TOL:g} "
+                f"after {res.iterations} iterations"
+            )
+        forces = self.contact_forces(0.0, np.concatenate([res.x, np.zeros(self.n_dof)]), 1.0)
+        return StaticEquilibrium(q=res.x, contact_forces=forces, residual=res.residual)
+
+    def system_matrix(self, y: np.ndarray | None = None) -> np.ndarray:
+        """First-order system matrix on flat track at ``y`` (default: static equilibrium), (2n, 2n)."""
+        if y is None:
+            y = self.static_equilibrium().state()
+        out = np.empty((2 * self.n_dof, 2 * self.n_dof))
+        kernels.jacobian(self._flat, 0.0, self._state(y), 1.0, out)
+        return out
+
+    def linear_modes(self) -> LinearModes:
+        """Modes of the first-order system matrix about static equilibrium (contacts closed)."""
+        vals, vecs = np.linalg.eig(self.system_matrix())
+        return LinearModes.from_state_eigen(vals, vecs, self.n_dof)
+
+    # -- integration -------------------------------------------------------------------
+    def _state(self, y: np.ndarray) -> np.ndarray:
+        y = np.ascontiguousarray(y, dtype=float)
+        if y.shape != (2 * self.n_dof,):
+            raise ValueError(f"y0: expected shape ({2 * self.n_dof},), got {y.shape}")
+        return y
+
+    def _grid(self, duration: float, h: float) -> tuple[int, float]:
+        n_steps = int(math.floor(duration / h + kernels.GRID_TOL))
+        last = duration - n_steps * h
+        return n_steps, (last if last > kernels.GRID_TOL * h else 0.0)
+
+    def simulate(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float, t0: float = 0.0) -> Trajectory:
+        """States at exactly ``t_eval`` (sorted, ``>= t0``) from ``y0`` at ``t0``; see the module docstring."""
+        speed = check_speed(speed_m_s)
+        y0 = self._state(y0)
+        t_eval = np.ascontiguousarray(t_eval, dtype=float)
+        if t_eval.ndim != 1 or t_eval.size == 0:
+            raise ValueError("t_eval: expected a non-empty 1-D array of times [s]")
+        if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0 or not np.all(np.isfinite(t_eval)):
+            raise ValueError("t_eval: expected finite sorted times >= t0")
+        if self.solver.method == "dop853":
+            return self._simulate_dop853(y0, t_eval, speed, float(t0))
+        out_y = np.empty((t_eval.size, 2 * self.n_dof))
+        out_f = np.empty((t_eval.size, self.n_wheels))
+        h = self.step_size(speed)
+        n_ok, code = kernels.simulate_rk4(self._system, y0, float(t0), h, t_eval, speed, out_y, out_f)
+        status, message = Status.SUCCESS, ""
+        if code != kernels.OK:
+            status = Status.BLOWUP
+            message = f"state left |y| <= {BLOWUP_BOUND:g} or became non-finite before t = {t_eval[n_ok]:.6g} s"
+        return Trajectory(
+            t=t_eval[:n_ok].copy(),
+            y=out_y[:n_ok],
+            contact_forces=out_f[:n_ok],
+            status=status,
+            state_names=self.state_names,
+            message=message,
+        )
+
+    def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
+        """Each row of ``y0s`` (k, 2n) from ``t0`` to ``t0 + duration`` independently; failed rows are NaN."""
+        speed = check_speed(speed_m_s)
+        y0s = np.ascontiguousarray(np.atleast_2d(y0s), dtype=float)
+        if y0s.ndim != 2 or y0s.shape[1] != 2 * self.n_dof:
+            raise ValueError(f"y0s: expected shape (k, {2 * self.n_dof}), got {y0s.shape}")
+        if not (duration >= 0.0 and np.isfinite(duration)):
+            raise ValueError(f"duration: expected a finite time >= 0 [s], got {duration!r}")
+        out = np.empty_like(y0s)
+        if self.solver.method == "dop853":
+            codes = np.zeros(y0s.shape[0], dtype=np.int64)
+            for r in range(y0s.shape[0]):
+                traj = self._simulate_dop853(y0s[r], np.array([t0 + duration]), speed, float(t0))
+                if traj.status.ok:
+                    out[r] = traj.y[-1]
+                else:
+                    out[r] = np.nan
+                    codes[r] = kernels.BLOWUP
+        else:
+            n_steps, last = self._grid(float(duration), self.step_size(speed))
+            codes = kernels.flow_rk4(self._system, y0s, float(t0), self.step_size(speed), n_steps, last, speed, out)
+        failed = np.flatnonzero(codes != kernels.OK)
+        if failed.size:
+            return FlowResult(y=out, status=Status.BLOWUP, message=f"rows {failed.tolist()} blew up (set to NaN)")
+        return FlowResult(y=out, status=Status.SUCCESS)
+
+    def flow_tangent(
+        self, y0: np.ndarray, t0: float, duration: float, speed_m_s: float, Q0: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, Status]:
+        """``(y1, Q1, status)`` with ``Q1 = dPhi/dy0 @ Q0`` (``Q0`` shape (2n, p)), by the same RK4.
+
+        For a QR (Benettin-Wolf) Lyapunov spectrum, call it once per
+        renormalisation interval with orthonormal ``Q0`` and re-orthonormalise ``Q1``.
+        """
+        speed = check_speed(speed_m_s)
+        y0 = self._state(y0)
+        Q0 = np.ascontiguousarray(Q0, dtype=float)
+        if Q0.ndim != 2 or Q0.shape[0] != 2 * self.n_dof:
+            raise ValueError(f"Q0: expected shape ({2 * self.n_dof}, p), got {Q0.shape}")
+        h = self.step_size(speed)
+        n_steps, last = self._grid(float(duration), h)
+        y1, Q1, code = kernels.flow_tangent_rk4(self._system, y0, Q0, float(t0), h, n_steps, last, speed)
+        return y1, Q1, (Status.SUCCESS if code == kernels.OK else Status.BLOWUP)
+
+    def _simulate_dop853(self, y0: np.ndarray, t_eval: np.ndarray, speed: float, t0: float) -> Trajectory:
+        """Adaptive DOP853, restarted at each wheel's entry into the irregularity."""
+        sy = self._system
+        m = 2 * self.n_dof
+
+        def fun(t: float, y: np.ndarray) -> np.ndarray:
+            out = np.empty(m)
+            kernels.rhs(sy, t, y, speed, out)
+            return out
+
+        def blowup(t: float, y: np.ndarray) -> float:
+            return BLOWUP_BOUND - float(np.max(np.abs(y)))
+
+        blowup.terminal = True  # type: ignore[attr-defined]
+        t_end = float(t_eval[-1])
+        entries = np.unique(sy.offsets / speed)
+        breaks = [t0] + [float(b) for b in entries if t0 < b < t_end] + [t_end]
+        ys = np.empty((t_eval.size, m))
+        n_done = 0
+        while n_done < t_eval.size and t_eval[n_done] <= t0:
+            ys[n_done] = y0
+            n_done += 1
+        y = y0.copy()
+        status, message = Status.SUCCESS, ""
+        for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+            if b <= a:
+                continue
+            last_seg = b == t_end
+            inside = t_eval[(t_eval > a) & ((t_eval <= b) if last_seg else (t_eval < b))]
+            sol = solve_ivp(
+                fun, (a, b), y, method="DOP853", rtol=self.solver.rtol, atol=self.solver.atol,
+                dense_output=True, events=blowup,
+            )
+            if sol.status == 0:
+                # DOP853's dense output is of the method's own order (7), far below rtol here
+                if inside.size:
+                    ys[n_done : n_done + inside.size] = sol.sol(inside).T
+                    n_done += inside.size
+                y = sol.y[:, -1].copy()
+                continue
+            if sol.status == 1:
+                reached = inside[inside < sol.t[-1]]
+                if reached.size:
+                    ys[n_done : n_done + reached.size] = sol.sol(reached).T
+                    n_done += reached.size
+                status, message = Status.BLOWUP, f"state left |y| <= {BLOWUP_BOUND:g} at t = {sol.t[-1]:.6g} s"
+            else:
+                status, message = Status.SOLVER_FAILURE, f"DOP853: {sol.message}"
+            break
+        forces = np.array([self.contact_forces(t, ys[i], speed) for i, t in enumerate(t_eval[:n_done])])
+        return Trajectory(
+            t=t_eval[:n_done].copy(),
+            y=ys[:n_done],
+            contact_forces=forces.reshape(n_done, self.n_wheels),
+            status=status,
+            state_names=self.state_names,
+            message=message,
+        )
