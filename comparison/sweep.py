@@ -1,0 +1,301 @@
+"""Run a list of tasks over a process pool, writing each finished task to the store at once.
+
+Scheduling. A task whose ``seed_from`` names another task of the same run
+waits until that one is stored; everything else is independent. So a
+continuation chain (forward or backward along speed) runs sequentially
+while different chains (engines, models, directions) and unseeded tasks run
+side by side. The seed is always read back from the store, never passed in
+memory, so an interrupted and resumed sweep computes every point from
+exactly the same inputs as an uninterrupted one, and 1 or N workers give
+the same results.
+
+Processes. Workers are started with the ``spawn`` context: Exudyn holds the
+GIL (threads would not help) and forking a process that has imported numba
+or Exudyn is unsafe. With ``workers=1`` tasks run in this process (same
+code path, no pool), which is also what a debugger wants.
+
+Failures. A runner that raises or returns a non-success status is stored
+(outcome ``error`` or ``failed``, with its reason) and the sweep goes on. On
+Ctrl-C the pool is stopped; every finished point is already on disk, and a
+rerun resumes. Entries with outcome ``error`` are recomputed on a rerun by
+default (an exception says something about the code or the machine, not the
+wagon); ``ok`` and ``failed`` entries are reused.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import time
+import traceback
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm import tqdm
+
+from comparison.store import CorruptEntryWarning, ResultStore, make_entry, utc_now
+from comparison.tasks import Task, TaskOutput, unique_tasks
+from wagon.model import Status
+
+#: Multiprocessing start method (see the module docstring for why not ``fork``).
+START_METHOD = "spawn"
+
+
+@dataclass(frozen=True)
+class TaskReport:
+    """What the scheduler learns from one finished task (the entry itself is on disk)."""
+
+    key: str
+    label: str
+    outcome: str
+    message: str
+    wall_s: float
+
+
+@dataclass(frozen=True)
+class SweepReport:
+    """Summary of one :func:`run_tasks` call.
+
+    Attributes
+    ----------
+    keys : tuple of str
+        Keys of the (deduplicated) tasks, in the order given.
+    n_reused : int
+        Tasks found valid in the store and not recomputed.
+    n_computed : int
+        Tasks computed by this call (any outcome).
+    n_failed, n_errors : int
+        Of the computed ones: non-success status, exception.
+    n_corrupt : int
+        Store entries found corrupt (reported, then recomputed).
+    interrupted : bool
+        True when Ctrl-C stopped the run; finished points are stored.
+    wall_s : float
+        Wall time of the call [s].
+    failures : tuple of TaskReport
+        The failed and errored tasks of this call, with their reasons.
+    """
+
+    keys: tuple[str, ...]
+    n_reused: int
+    n_computed: int
+    n_failed: int
+    n_errors: int
+    n_corrupt: int
+    interrupted: bool
+    wall_s: float
+    failures: tuple[TaskReport, ...]
+
+    def one_line(self) -> str:
+        state = "interrupted" if self.interrupted else "done"
+        return (
+            f"{state}: {len(self.keys)} tasks, {self.n_computed} computed, {self.n_reused} reused, "
+            f"{self.n_failed} failed, {self.n_errors} errors, {self.n_corrupt} corrupt entries recomputed, "
+            f"{self.wall_s:.1f} s wall"
+        )
+
+
+def default_workers() -> int:
+    return os.cpu_count() or 1
+
+
+def execute_task(task: Task, store_root: str) -> TaskReport:
+    """Run one task and store its entry (top level so that spawned workers can import it).
+
+    The seed is the ``end_state`` of the stored entry of ``task.seed_from``
+    when that entry exists, is ``ok`` and has one; otherwise the task runs
+    unseeded (``seed_used`` records which).
+    """
+    store = ResultStore(store_root)
+    seed: np.ndarray | None = None
+    if task.seed_from is not None:
+        previous = store.get(task.seed_from)
+        if previous is not None and previous.ok and previous.end_state is not None:
+            seed = previous.end_state
+    started = utc_now()
+    t0 = time.perf_counter()
+    try:
+        output = task.runner()(task, seed)
+        if not isinstance(output, TaskOutput):
+            raise TypeError(f"runner of {task.analysis!r} returned {type(output).__name__}, expected TaskOutput")
+        result = output.result
+        status = result.status
+        if not isinstance(status, Status):
+            raise TypeError(f"result of {task.analysis!r} has status {status!r}, expected a wagon.model.Status")
+        result_dict = result.to_dict()
+        message = str(getattr(result, "message", "") or "")
+        entry = make_entry(
+            task,
+            outcome="ok" if status.ok else "failed",
+            status=status.value,
+            message=message,
+            result=result_dict,
+            end_state=output.end_state,
+            seed_used=seed is not None,
+            wall_s=time.perf_counter() - t0,
+            started_utc=started,
+        )
+    except Exception as exc:  # noqa: BLE001 - batch work records every failure and goes on
+        last = traceback.extract_tb(exc.__traceback__)[-1:] if exc.__traceback__ else []
+        where = f" at {last[0].filename}:{last[0].lineno}" if last else ""
+        entry = make_entry(
+            task,
+            outcome="error",
+            status="error",
+            message=f"{type(exc).__name__}: {exc}{where}",
+            result=None,
+            end_state=None,
+            seed_used=seed is not None,
+            wall_s=time.perf_counter() - t0,
+            started_utc=started,
+        )
+    store.put(entry)
+    return TaskReport(entry.key, entry.label, entry.outcome, entry.message, entry.wall_s)
+
+
+def run_tasks(
+    tasks: Sequence[Task],
+    store: ResultStore,
+    *,
+    workers: int | None = None,
+    progress: bool = True,
+    retry_errors: bool = True,
+    desc: str = "sweep",
+) -> SweepReport:
+    """Compute every task not already in ``store``; see the module docstring.
+
+    Parameters
+    ----------
+    tasks
+        Tasks in any order; repeated keys are run once. A ``seed_from`` key
+        outside this list is read from the store if there (else unseeded).
+    store
+        Where results are read and written.
+    workers
+        Worker processes (default ``os.cpu_count()``); 1 runs in this process.
+    progress
+        Show a tqdm bar (on stderr) over the tasks to compute.
+    retry_errors
+        Recompute stored entries whose outcome is ``error``.
+    """
+    start = time.perf_counter()
+    n_workers = default_workers() if workers is None else int(workers)
+    if n_workers < 1:
+        raise ValueError(f"workers: expected a positive integer, got {workers!r}")
+    ordered = unique_tasks(tasks)
+    todo: dict[str, Task] = {}
+    n_corrupt = 0
+    for task in ordered:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CorruptEntryWarning)
+            entry = store.get(task.key)
+        for w in caught:
+            n_corrupt += 1
+            # re-issue to the caller's filters: the report must reach the user
+            warnings.warn(str(w.message), CorruptEntryWarning, stacklevel=2)
+        if entry is None or (retry_errors and entry.outcome == "error"):
+            todo[task.key] = task
+    n_reused = len(ordered) - len(todo)
+    reports: list[TaskReport] = []
+    interrupted = False
+    bar = tqdm(total=len(todo), desc=desc, unit="task", disable=not progress or not todo, dynamic_ncols=True)
+    try:
+        if n_workers == 1 or len(todo) <= 1:
+            _run_serial(todo, store, bar, reports)
+        else:
+            _run_pool(todo, store, min(n_workers, len(todo)), bar, reports)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+    failures = tuple(r for r in reports if r.outcome != "ok")
+    return SweepReport(
+        keys=tuple(t.key for t in ordered),
+        n_reused=n_reused,
+        n_computed=len(reports),
+        n_failed=sum(r.outcome == "failed" for r in reports),
+        n_errors=sum(r.outcome == "error" for r in reports),
+        n_corrupt=n_corrupt,
+        interrupted=interrupted,
+        wall_s=time.perf_counter() - start,
+        failures=failures,
+    )
+
+
+def _ready(todo: dict[str, Task], done: set[str], running: set[str]) -> list[Task]:
+    """Tasks not yet started whose predecessor (if it is part of this run) is done."""
+
+    def waits(t: Task) -> bool:
+        return t.seed_from is not None and t.seed_from in todo and t.seed_from not in done
+
+    return [t for key, t in todo.items() if key not in done and key not in running and not waits(t)]
+
+
+def _record(report: TaskReport, bar: tqdm, reports: list[TaskReport]) -> None:
+    reports.append(report)
+    bar.update(1)
+    if report.outcome != "ok":
+        bar.write(f"{report.outcome}: {report.label}: {report.message}")
+
+
+def _run_serial(todo: dict[str, Task], store: ResultStore, bar: tqdm, reports: list[TaskReport]) -> None:
+    done: set[str] = set()
+    while len(done) < len(todo):
+        ready = _ready(todo, done, set())
+        if not ready:
+            raise RuntimeError("sweep: seed_from links form a cycle")
+        for task in ready:
+            _record(execute_task(task, str(store.root)), bar, reports)
+            done.add(task.key)
+
+
+def _run_pool(todo: dict[str, Task], store: ResultStore, workers: int, bar: tqdm, reports: list[TaskReport]) -> None:
+    context = multiprocessing.get_context(START_METHOD)
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    done: set[str] = set()
+    running: dict[cf.Future[TaskReport], Task] = {}
+    try:
+        while len(done) < len(todo):
+            for task in _ready(todo, done, {t.key for t in running.values()}):
+                running[pool.submit(execute_task, task, str(store.root))] = task
+            if not running:
+                raise RuntimeError("sweep: seed_from links form a cycle")
+            finished, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+            broken = False
+            for future in finished:
+                task = running.pop(future)
+                try:
+                    report = future.result()
+                except cf.process.BrokenProcessPool as exc:
+                    # A worker died (killed, out of memory). Which task caused it is unknown, so every
+                    # task that was running is recorded as an error; a rerun retries them.
+                    report = _store_crash(task, store, f"worker process died (this task or one beside it): {exc}")
+                    broken = True
+                done.add(task.key)
+                _record(report, bar, reports)
+            if broken:
+                pool.shutdown(wait=False, cancel_futures=True)
+                pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _store_crash(task: Task, store: ResultStore, message: str) -> TaskReport:
+    entry = make_entry(
+        task,
+        outcome="error",
+        status="error",
+        message=message,
+        result=None,
+        end_state=None,
+        seed_used=False,
+        wall_s=0.0,
+        started_utc=utc_now(),
+    )
+    store.put(entry)
+    return TaskReport(entry.key, entry.label, entry.outcome, entry.message, entry.wall_s)
