@@ -1,0 +1,460 @@
+"""Periodic orbits by shooting, Floquet multipliers, continuation along speed, bifurcations.
+
+The forcing of wheel ``i`` is ``T``-periodic, ``T = d / V``, once every wheel
+is on the irregular section (``t >= t_on = wagon.track.all_on_irregularity_time_s``).
+From then on the stroboscopic (Poincaré) map
+
+    P(x) = Phi(t0 + T; t0, x),   t0 = n0 T,   n0 = ceil(t_on / T),
+
+does not depend on which section ``n >= n0`` it starts from. A period-n orbit
+is a fixed point of ``P^n``; it is found by Newton's method on
+``F(x) = P^n(x) - x``:
+
+    (M - I) dx = -(P^n(x) - x),   x <- x + dx,   M = dP^n/dx (the monodromy matrix).
+
+``M`` comes from the exact tangent-linear flow when the model is a
+:class:`wagon.model.TangentModel`, else from finite differences of perturbed
+copies flowed together in ONE ``model.flow`` call (central differences,
+column ``j``: ``(P(x + h_j e_j) - P(x - h_j e_j)) / (2 h_j)``, or forward
+differences), with ``h_j = rel_step * max(|x_j|, min_scale)``.
+
+The Floquet multipliers are the eigenvalues ``mu`` of ``M``; the orbit is
+stable when every ``|mu| < 1``, and its largest Lyapunov exponent is
+``ln|mu_max| / (n T)`` (e.g. Seydel, *Practical Bifurcation and Stability
+Analysis*, 3rd ed., Springer 2010, Ch. 7; Parker & Chua, *Practical Numerical
+Algorithms for Chaotic Systems*, Springer 1989, Ch. 3-5).
+
+Newton on the period map converges quadratically however lightly damped the
+orbit is (the wagon's car-body modes decay over thousands of seconds), which
+is why shooting is the way to the periodic response here rather than waiting
+for the transient to die.
+
+Bifurcations along a branch: between consecutive speeds the number of
+multipliers outside the unit circle changes; the crossing is located by
+bisection in speed and classified by the multiplier that crossed: real
+through -1 (period doubling), real through +1 (fold/pitchfork), complex pair
+(Neimark-Sacker).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from comparison.results import BifurcationPoint, OrbitContinuation, OrbitResult
+from wagon.model import Model, Status, TangentModel, check_speed
+from wagon.track import all_on_irregularity_time_s, forcing_period_s
+
+#: Default Newton tolerance on ``||P^n(x) - x||_inf`` in the state's SI units
+#: (m, rad, m/s, rad/s): 1e-10 m is far below any displacement of interest
+#: (the paper reads 0.01 mm) and well above the round-off of a period's
+#: integration of states of order 1 m.
+DEFAULT_TOL = 1.0e-10
+
+#: Relative finite-difference steps. Central differences balance truncation
+#: O(h^2) against round-off O(eps / h): optimal h ~ eps^(1/3) ~ 6e-6; forward
+#: differences: h ~ eps^(1/2) ~ 1.5e-8 (Nocedal & Wright, Numerical Optimization, 2nd ed., Sec. 8.1).
+FD_REL_STEP = {"fd-central": 1.0e-6, "fd-forward": 1.0e-8}
+
+#: Floor of the finite-difference scale ``max(|x_j|, min_scale)`` in SI units:
+#: 1 mm (or 1 mm/s, 1 mrad): coordinates that happen to be near zero still get
+#: a step proportionate to the motions of the wagon.
+FD_MIN_SCALE = 1.0e-3
+
+#: A multiplier with ``|Im mu| <= COMPLEX_TOL * |mu|`` is taken as real when classifying a crossing.
+COMPLEX_TOL = 1.0e-6
+
+MONODROMY_METHODS = ("auto", "tangent", "fd-central", "fd-forward")
+
+
+def first_periodic_section(model: Model, speed_m_s: float) -> tuple[float, int]:
+    """Forcing period and the first section index after which the forcing is periodic.
+
+    Returns
+    -------
+    period_s : float
+        ``T = d / V`` [s].
+    n0 : int
+        ``ceil(t_on / T)``: ``n0 T`` is the first section time with every wheel on the irregularity.
+    """
+    speed = check_speed(speed_m_s)
+    T = forcing_period_s(model.params, speed)
+    t_on = all_on_irregularity_time_s(model.params, model.model, speed)
+    # 1e-9 guards a t_on that is an exact multiple of T up to round-off.
+    return T, max(0, int(math.ceil(t_on / T - 1e-9)))
+
+
+def start_state(
+    model: Model, speed_m_s: float, y0: np.ndarray | None, t0: float | None
+) -> tuple[np.ndarray, float]:
+    """The convention shared by every analysis for where a run starts.
+
+    * ``y0 is None``: the static equilibrium at ``t = 0`` (the leading wheelset
+      enters the irregularity), unless ``t0`` is given.
+    * ``y0`` given, ``t0 is None``: ``y0`` is a *section state* (e.g. the
+      ``end_state`` of a neighbouring speed in a sweep); it is placed at the
+      first periodic section ``n0 T`` of this speed. The irregularity phase of
+      every wheel at ``n T`` is the same at every speed, so a section state of
+      one speed is a section state of any speed.
+    * both given: ``y0`` holds at time ``t0`` [s].
+
+    Returns
+    -------
+    y0 : ndarray, shape (2 n_dof,)
+    t0 : float
+    """
+    if y0 is None:
+        y = model.static_equilibrium().state()
+        return y, 0.0 if t0 is None else float(t0)
+    y = np.array(y0, dtype=float).reshape(-1)
+    if y.size != 2 * model.n_dof:
+        raise ValueError(f"y0: expected {2 * model.n_dof} state components, got {y.size}")
+    if t0 is None:
+        T, n0 = first_periodic_section(model, speed_m_s)
+        return y, n0 * T
+    return y, float(t0)
+
+
+def period_map_jacobian(
+    model: Model,
+    x: np.ndarray,
+    t0: float,
+    duration: float,
+    speed_m_s: float,
+    method: str = "auto",
+    fd_rel_step: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, Status, str, str, float]:
+    """The flow image ``Phi(t0 + duration; t0, x)`` and its Jacobian ``dPhi/dx``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (2 n_dof,)
+    method : {"auto", "tangent", "fd-central", "fd-forward"}
+        ``"auto"``: tangent when ``isinstance(model, TangentModel)``, else central differences.
+    fd_rel_step : float, optional
+        Relative step (default :data:`FD_REL_STEP` of the method).
+
+    Returns
+    -------
+    image : ndarray, shape (2 n_dof,)
+    jacobian : ndarray, shape (2 n_dof, 2 n_dof)
+    status : Status
+    message : str
+    method : str
+        The method used.
+    rel_step : float
+        The relative step used (0 for the tangent method).
+    """
+    if method not in MONODROMY_METHODS:
+        raise ValueError(f"monodromy method: expected one of {MONODROMY_METHODS}, got {method!r}")
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    if method == "auto":
+        method = "tangent" if isinstance(model, TangentModel) else "fd-central"
+    if method == "tangent":
+        if not isinstance(model, TangentModel):
+            raise TypeError(f"monodromy method 'tangent': engine {model.engine!r} has no flow_tangent")
+        image, jac, status = model.flow_tangent(x, t0, duration, speed_m_s, np.eye(n))
+        return np.asarray(image, dtype=float), np.asarray(jac, dtype=float), status, "", method, 0.0
+    rel = FD_REL_STEP[method] if fd_rel_step is None else float(fd_rel_step)
+    h = rel * np.maximum(np.abs(x), FD_MIN_SCALE)
+    eye = np.diag(h)
+    rows = [x[None, :], x + eye] + ([x - eye] if method == "fd-central" else [])
+    res = model.flow(np.vstack(rows), t0, duration, speed_m_s)
+    y = np.asarray(res.y, dtype=float)
+    image = y[0]
+    if method == "fd-central":
+        jac = (y[1 : n + 1] - y[n + 1 :]).T / (2.0 * h)
+    else:
+        jac = (y[1 : n + 1] - image).T / h
+    return image, jac, res.status, res.message, method, rel
+
+
+def _sorted_multipliers(monodromy: np.ndarray) -> np.ndarray:
+    mu = np.linalg.eigvals(monodromy).astype(complex)
+    return mu[np.argsort(-np.abs(mu), kind="stable")]
+
+
+def shoot_orbit(
+    model: Model,
+    speed_m_s: float,
+    x0: np.ndarray,
+    *,
+    period_n: int = 1,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = 20,
+    monodromy: str = "auto",
+    fd_rel_step: float | None = None,
+) -> OrbitResult:
+    """Find a period-``period_n`` orbit by Newton's method on ``P^n(x) - x = 0``.
+
+    Parameters
+    ----------
+    model : Model
+    speed_m_s : float
+        [m/s].
+    x0 : ndarray, shape (2 n_dof,)
+        Initial guess: a section state (at the first periodic section ``n0 T``).
+    period_n : int
+        Number of forcing periods of the orbit.
+    tol : float
+        Convergence when ``||P^n(x) - x||_inf <= tol`` (SI units of the state).
+    max_iter : int
+        Newton iterations (each one ``model.flow`` call, or one ``flow_tangent``).
+    monodromy : {"auto", "tangent", "fd-central", "fd-forward"}
+        See :func:`period_map_jacobian`.
+    fd_rel_step : float, optional
+
+    Returns
+    -------
+    OrbitResult
+        ``multipliers``, ``monodromy``, ``stable`` and ``mle_per_s`` are those
+        at the returned state (the last Newton iterate when not converged).
+    """
+    speed = check_speed(speed_m_s)
+    if period_n < 1:
+        raise ValueError(f"period_n: expected an integer >= 1, got {period_n!r}")
+    T, n0 = first_periodic_section(model, speed)
+    t0 = n0 * T
+    x = np.array(x0, dtype=float).reshape(-1)
+    n = x.size
+    status, message, used, rel = Status.SUCCESS, "", monodromy, 0.0
+    M = np.full((n, n), np.nan)
+    residual = math.inf
+    converged = False
+    iterations = 0
+    for iterations in range(max_iter + 1):  # noqa: B007  (the count is reported)
+        image, M, status, message, used, rel = period_map_jacobian(
+            model, x, t0, period_n * T, speed, monodromy, fd_rel_step
+        )
+        if not status.ok:
+            message = f"Newton iteration {iterations}: {message}"
+            break
+        r = image - x
+        residual = float(np.max(np.abs(r)))
+        if residual <= tol:
+            converged = True
+            break
+        if iterations == max_iter:
+            message = f"no convergence in {max_iter} Newton iterations (residual {residual:.3g})"
+            break
+        try:
+            dx = np.linalg.solve(M - np.eye(n), -r)
+        except np.linalg.LinAlgError:
+            message = "singular M - I (a multiplier at +1): Newton step undefined"
+            break
+        x = x + dx
+    if status.ok and np.all(np.isfinite(M)):
+        mu = _sorted_multipliers(M)
+        mu_max = float(np.abs(mu[0]))
+        mle = math.log(mu_max) / (period_n * T) if mu_max > 0.0 else -math.inf
+    else:
+        mu = np.full(n, np.nan, dtype=complex)
+        mle = math.nan
+    return OrbitResult(
+        speed=speed,
+        period_n=int(period_n),
+        period_s=T,
+        t0_s=t0,
+        converged=converged,
+        residual=residual,
+        iterations=int(iterations),
+        poincare_state=x,
+        monodromy=M,
+        multipliers=mu,
+        stable=bool(converged and np.all(np.abs(mu) < 1.0)),
+        mle_per_s=mle,
+        monodromy_method=used,
+        fd_rel_step=rel,
+        tol=float(tol),
+        status=status,
+        message=message,
+    )
+
+
+def _failed_orbit(model: Model, speed: float, period_n: int, status: Status, message: str, tol: float) -> OrbitResult:
+    T, n0 = first_periodic_section(model, speed)
+    n = 2 * model.n_dof
+    return OrbitResult(
+        speed=speed, period_n=int(period_n), period_s=T, t0_s=n0 * T, converged=False, residual=math.inf,
+        iterations=0, poincare_state=np.full(n, np.nan), monodromy=np.full((n, n), np.nan),
+        multipliers=np.full(n, np.nan, dtype=complex), stable=False, mle_per_s=math.nan,
+        monodromy_method="", fd_rel_step=0.0, tol=float(tol), status=status, message=message,
+    )
+
+
+def seed_from_static(model: Model, speed_m_s: float, transient_periods: int) -> tuple[np.ndarray, Status, str]:
+    """Section state after ``transient_periods`` forcing periods from the static state at ``t = 0``.
+
+    The run covers ``[0, (n0 + transient_periods) T]``; the returned state is a
+    section state (placed at ``n0 T`` by :func:`shoot_orbit`, same phase).
+    """
+    T, n0 = first_periodic_section(model, speed_m_s)
+    y0 = model.static_equilibrium().state()
+    res = model.flow(y0[None, :], 0.0, (n0 + int(transient_periods)) * T, speed_m_s)
+    return np.asarray(res.y, dtype=float)[0], res.status, res.message
+
+
+def n_outside(multipliers: np.ndarray) -> int:
+    """Number of multipliers with ``|mu| > 1``."""
+    return int(np.sum(np.abs(multipliers) > 1.0))
+
+
+def _classify_crossing(outside_side: OrbitResult) -> tuple[str, complex]:
+    """Kind of crossing from the multipliers just outside the circle (smallest ``|mu| > 1``)."""
+    mu = outside_side.multipliers
+    out = mu[np.abs(mu) > 1.0]
+    if out.size == 0:
+        return "unknown", complex(math.nan, math.nan)
+    m = complex(out[np.argmin(np.abs(out))])
+    if abs(m.imag) > COMPLEX_TOL * abs(m):
+        return "neimark_sacker", m
+    return ("period_doubling" if m.real < 0.0 else "fold"), m
+
+
+def locate_bifurcation(
+    model: Model,
+    low: OrbitResult,
+    high: OrbitResult,
+    *,
+    speed_tol: float,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = 20,
+    monodromy: str = "auto",
+    fd_rel_step: float | None = None,
+) -> BifurcationPoint:
+    """Bisect in speed between two converged orbits whose count of ``|mu| > 1`` differs.
+
+    Each midpoint is shot from the state of the bracket end it is bisected
+    from (``low``'s side is kept as the seed side). A midpoint where Newton
+    fails is treated as being on ``high``'s side (the branch may end at a
+    fold); this is said in ``message``.
+
+    Returns
+    -------
+    BifurcationPoint
+        ``speed`` = midpoint of the final bracket, of width <= ``speed_tol``.
+    """
+    a, b = low, high
+    na, nb = n_outside(a.multipliers), n_outside(b.multipliers)
+    notes = []
+    status = Status.SUCCESS
+    all_converged = True
+    while abs(b.speed - a.speed) > speed_tol:
+        mid = 0.5 * (a.speed + b.speed)
+        orbit = shoot_orbit(
+            model, mid, a.poincare_state, period_n=a.period_n, tol=tol, max_iter=max_iter,
+            monodromy=monodromy, fd_rel_step=fd_rel_step,
+        )
+        if not orbit.converged:
+            all_converged = False
+            notes.append(f"shooting failed at {mid:.6g} m/s ({orbit.message})")
+            if not orbit.status.ok:
+                status = orbit.status
+            b = orbit
+            continue
+        if n_outside(orbit.multipliers) == na:
+            a = orbit
+        else:
+            b = orbit
+    nb = n_outside(b.multipliers) if b.converged else nb
+    outside_side = b if nb > na else a
+    kind, m = _classify_crossing(outside_side)
+    return BifurcationPoint(
+        kind=kind,
+        speed=0.5 * (a.speed + b.speed),
+        speed_low=min(a.speed, b.speed),
+        speed_high=max(a.speed, b.speed),
+        speed_tol=float(speed_tol),
+        multiplier_re=m.real,
+        multiplier_im=m.imag,
+        n_outside_low=na if a.speed <= b.speed else nb,
+        n_outside_high=nb if a.speed <= b.speed else na,
+        period_n=a.period_n,
+        converged=all_converged,
+        status=status,
+        message="; ".join(notes),
+    )
+
+
+def continue_orbits(
+    model: Model,
+    speeds_m_s: np.ndarray,
+    *,
+    period_n: int = 1,
+    seed_state: np.ndarray | None = None,
+    seed_transient_periods: int = 20,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = 20,
+    monodromy: str = "auto",
+    fd_rel_step: float | None = None,
+    locate: bool = True,
+    speed_tol: float = 1.0e-3,
+) -> OrbitContinuation:
+    """Natural continuation of a period-n orbit along speed, with bifurcation detection.
+
+    Each speed is seeded by the previous converged orbit's section state (the
+    section phase is the same at every speed, see :func:`start_state`). The
+    first speed is seeded by ``seed_state`` or, by default, by the static state
+    after ``seed_transient_periods`` forcing periods (:func:`seed_from_static`).
+    Between consecutive converged speeds whose number of multipliers outside the
+    unit circle differs, the crossing is located by :func:`locate_bifurcation`
+    to ``speed_tol`` [m/s] when ``locate`` (else the bracket is the two speeds).
+
+    Parameters
+    ----------
+    speeds_m_s : array_like, shape (n_speeds,)
+        In the order to continue (ascending or descending) [m/s].
+
+    Returns
+    -------
+    OrbitContinuation
+    """
+    speeds = np.asarray(speeds_m_s, dtype=float).reshape(-1)
+    for v in speeds:
+        check_speed(v)
+    orbits: list[OrbitResult] = []
+    bifurcations: list[BifurcationPoint] = []
+    notes: list[str] = []
+    seed = None if seed_state is None else np.array(seed_state, dtype=float)
+    previous: OrbitResult | None = None
+    for v in speeds:
+        if seed is None:
+            seed, st, msg = seed_from_static(model, v, seed_transient_periods)
+            if not st.ok:
+                notes.append(f"seed transient failed at {v:.6g} m/s: {msg}")
+                orbits.append(_failed_orbit(model, v, period_n, st, f"seed transient: {msg}", tol))
+                seed = None
+                continue
+        orbit = shoot_orbit(
+            model, v, seed, period_n=period_n, tol=tol, max_iter=max_iter,
+            monodromy=monodromy, fd_rel_step=fd_rel_step,
+        )
+        orbits.append(orbit)
+        if not orbit.converged:
+            notes.append(f"no orbit at {v:.6g} m/s: {orbit.message}")
+            continue
+        if previous is not None and n_outside(previous.multipliers) != n_outside(orbit.multipliers):
+            if locate:
+                bifurcations.append(
+                    locate_bifurcation(
+                        model, previous, orbit, speed_tol=speed_tol, tol=tol, max_iter=max_iter,
+                        monodromy=monodromy, fd_rel_step=fd_rel_step,
+                    )
+                )
+            else:
+                bifurcations.append(
+                    locate_bifurcation(model, previous, orbit, speed_tol=math.inf, monodromy=monodromy)
+                )
+        previous = orbit
+        seed = orbit.poincare_state
+    failed = [o.status for o in orbits if not o.status.ok]
+    return OrbitContinuation(
+        speeds=speeds,
+        orbits=tuple(orbits),
+        bifurcations=tuple(bifurcations),
+        seed_transient_periods=int(seed_transient_periods),
+        status=failed[0] if failed else Status.SUCCESS,
+        message="; ".join(notes),
+    )
