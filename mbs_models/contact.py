@@ -1,0 +1,104 @@
+"""Hertz wheel-rail force as Exudyn spring-force user functions (DESIGN.md 1.3).
+
+Each wheelset has an ``ObjectConnectorCoordinateSpringDamper`` from a ground
+coordinate (marker 0) to its vertical coordinate ``u`` (marker 1, Exudyn ``y``
+displacement, up positive). Exudyn calls the user function with
+``displacement = u - 0`` and applies **minus** the returned value to ``u``
+(a spring pulls its markers together), so the function returns ``-F_w``:
+
+    delta = z_w - eta_i(t) = -u - eta_i(t)         (our z is down, z_w = -u)
+    F_w   = (max(delta, 0) / G)^(3/2)               (loss of contact: F_w = 0)
+    eta_i = a/2 (1 - cos(2 pi max(V t - s_i, 0) / d))  (flat track before the wheel arrives)
+
+Writing the two switches as ``max(., 0)`` is exact (``cos 0 = 1`` gives
+``eta = 0``; ``0^(3/2) = 0``) and branch-free, so the expression compiles
+into Exudyn's symbolic tree and runs without a Python callback per step.
+
+Three implementations, chosen by ``contact_function``:
+
+* ``"symbolic"``: the expression above in ``exudyn.symbolic`` (compiled expression tree);
+* ``"python"``: a Python callback calling the one definition,
+  :func:`wagon.contact.hertz_force` and :func:`wagon.track.irregularity`
+  (the checked fallback; a test shows it agrees with the symbolic one);
+* ``"linear"``: no user function at all: a built-in linear spring with the
+  Hertz tangent stiffness at static equilibrium, ``F = F_s + k_s (delta - delta_s)``,
+  no loss of contact and **no irregularity** (a built-in spring cannot see
+  time). It exists to measure the per-step cost of the user functions.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import exudyn as exu
+
+from wagon.contact import hertz_force
+from wagon.track import irregularity
+
+ContactFunction = Literal["symbolic", "python", "linear"]
+CONTACT_FUNCTIONS: tuple[str, ...] = ("symbolic", "python", "linear")
+
+
+@dataclass(frozen=True)
+class WheelContact:
+    """What one wheel's contact law needs (SI units).
+
+    ``depth_m = 0`` gives a flat track (static equilibrium, linear modes).
+    """
+
+    offset_m: float
+    speed_m_s: float
+    depth_m: float
+    wavelength_m: float
+    hertz_coefficient: float
+
+
+def python_user_function(wheel: WheelContact) -> Callable[..., float]:
+    """A Python spring-force user function returning ``-F_w`` [N] (module docstring)."""
+
+    def hertz_spring_force(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):  # noqa: ARG001
+        eta = irregularity(t, wheel.speed_m_s, wheel.offset_m, wheel.depth_m, wheel.wavelength_m)
+        return -hertz_force(-displacement - eta, wheel.hertz_coefficient)
+
+    return hertz_spring_force
+
+
+def _symbolic_recording_function(wheel: WheelContact) -> Callable[..., Any]:
+    """The same law written with ``exudyn.symbolic`` operations, for recording into a tree."""
+    esym = exu.symbolic
+    zero = esym.Real(0.0)
+    wavenumber = 2.0 * math.pi / wheel.wavelength_m
+    half_depth = 0.5 * wheel.depth_m
+    inv_g = 1.0 / wheel.hertz_coefficient
+
+    def hertz_spring_force(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):  # noqa: ARG001
+        x = esym.max(wheel.speed_m_s * t - wheel.offset_m, zero)
+        eta = half_depth * (1.0 - esym.cos(wavenumber * x))
+        compression = esym.max(-displacement - eta, zero)
+        return -((compression * inv_g) ** 1.5)
+
+    return hertz_spring_force
+
+
+def symbolic_user_function(mbs: exu.MainSystem, connector: exu.ObjectIndex, wheel: WheelContact) -> Any:
+    """Record the law as an Exudyn symbolic user function for ``connector``.
+
+    The returned object owns the expression tree: keep a reference to it for as
+    long as the system lives (Exudyn's documented requirement).
+    """
+    # Imported here: exudyn.utilities pulls in the whole utility stack, needed only when building.
+    from exudyn.utilities import CreateSymbolicUserFunction
+
+    return CreateSymbolicUserFunction(mbs, _symbolic_recording_function(wheel), "springForceUserFunction", connector)
+
+
+def linear_spring_coefficients(static_force_n: float, static_compression_m: float, tangent_stiffness_n_per_m: float):
+    """``(stiffness, offset)`` of a built-in coordinate spring giving ``F = F_s + k_s (delta - delta_s)``.
+
+    With ``delta = -u`` the force on ``u`` is ``-k (u - offset)``; matching gives
+    ``k = k_s`` and ``offset = F_s / k_s - delta_s``.
+    """
+    return tangent_stiffness_n_per_m, static_force_n / tangent_stiffness_n_per_m - static_compression_m

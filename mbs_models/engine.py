@@ -1,0 +1,309 @@
+"""``ExudynModel``: the planar wagon on Exudyn behind the :class:`wagon.model.Model` protocol.
+
+Every call builds its own Exudyn system (a few milliseconds), so no Exudyn
+state survives between calls (protocol rule 4) and Exudyn's mutable objects
+never leave this package.
+"""
+
+from __future__ import annotations
+
+import exudyn as exu
+import numpy as np
+
+from mbs_models.contact import CONTACT_FUNCTIONS
+from mbs_models.layout import Layout, wagon_layout
+from mbs_models.planar import LinearContact, PlanarSystem
+from mbs_models.solver import DEFAULT_SOLVER, ChunkSolver, StepGrid, check_method, static_settings
+from wagon.contact import hertz_compression, hertz_stiffness
+from wagon.model import (
+    FlowResult,
+    LinearModes,
+    SolverSettings,
+    StaticEquilibrium,
+    Status,
+    Trajectory,
+    check_finite_state,
+    check_speed,
+    contact_names,
+    dof_names,
+    state_names,
+    steps_per_period,
+)
+from wagon.parameters import WagonParameters
+from wagon.track import forcing_period_s
+
+#: Residual of Exudyn's static solution accepted as an equilibrium, relative to the largest weight.
+STATIC_RESIDUAL_LIMIT = 1.0e-9
+
+
+class ExudynModel:
+    """The quarter or half wagon as an Exudyn multibody system (exact planar kinematics).
+
+    Parameters
+    ----------
+    params : WagonParameters
+    model : {"quarter", "half"}
+    solver : SolverSettings
+        ``method`` one of ``rk44`` (default), ``dopri5``, ``genalpha`` (see :mod:`mbs_models.solver`).
+    contact_function : {"symbolic", "python", "linear"}
+        How the Hertz force is evaluated (see :mod:`mbs_models.contact`).
+    """
+
+    engine = "exudyn"
+    kinematics = "exact"
+
+    def __init__(
+        self, params: WagonParameters, model: str, solver: SolverSettings, contact_function: str = "symbolic"
+    ) -> None:
+        dof_names(model)  # validates model
+        if contact_function not in CONTACT_FUNCTIONS:
+            raise ValueError(
+                f"contact_function: expected one of {', '.join(CONTACT_FUNCTIONS)}, got {contact_function!r}"
+            )
+        self.params = params
+        self.model = model
+        self.solver = check_method(solver)
+        self.contact_function = contact_function
+        self.layout: Layout = wagon_layout(params, model)
+        self._static: StaticEquilibrium | None = None
+
+    # -- protocol properties ------------------------------------------------------------
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return state_names(self.model)
+
+    @property
+    def n_dof(self) -> int:
+        return len(dof_names(self.model))
+
+    @property
+    def n_wheels(self) -> int:
+        return len(contact_names(self.model))
+
+    def __repr__(self) -> str:
+        return (
+            f"ExudynModel(model={self.model!r}, params={self.params.name!r}, solver={self.solver!r}, "
+            f"contact_function={self.contact_function!r})"
+        )
+
+    # -- systems ----------------------------------------------------------------------
+    def _system(self, n_copies: int, speed_m_s: float, flat_track: bool) -> PlanarSystem:
+        linear = None
+        contact = self.contact_function
+        if contact == "linear":
+            linear = self._linear_contact()
+        return PlanarSystem(
+            self.params,
+            self.layout,
+            n_copies=n_copies,
+            contact_function=contact,
+            speed_m_s=speed_m_s,
+            flat_track=flat_track,
+            linear_contact=linear,
+        )
+
+    def _linear_contact(self) -> LinearContact:
+        """Hertz tangent at the (Hertz) static equilibrium, for ``contact_function="linear"``."""
+        eq = self.static_equilibrium()
+        g = self.params.hertz_coefficient
+        forces = tuple(float(f) for f in eq.contact_forces)
+        return LinearContact(
+            static_force_n=forces,
+            static_compression_m=tuple(hertz_compression(f, g) for f in forces),
+            tangent_stiffness_n_per_m=tuple(hertz_stiffness(hertz_compression(f, g), g) for f in forces),
+        )
+
+    # -- statics and linearisation ------------------------------------------------------
+    def static_equilibrium(self) -> StaticEquilibrium:
+        """Static equilibrium on flat track from Exudyn's static solver (Newton, tight tolerances).
+
+        Newton starts from the unloaded reference with every wheel pre-compressed
+        by the Hertz compression of an equal share of the total weight: at zero
+        compression the Hertz stiffness vanishes and the stiffness matrix is
+        singular. The start only has to be in the basin; the answer is Exudyn's.
+        The Hertz law (never the linearised one) defines the equilibrium, so all
+        three contact functions share it.
+
+        Raises
+        ------
+        RuntimeError
+            If Exudyn's static solver fails or leaves a residual above
+            :data:`STATIC_RESIDUAL_LIMIT`.
+        """
+        if self._static is not None:
+            return self._static
+        contact = "python" if self.contact_function == "python" else "symbolic"
+        ps = PlanarSystem(
+            self.params, self.layout, n_copies=1, contact_function=contact, speed_m_s=1.0, flat_track=True
+        )
+        weights = np.array([b.mass_kg for b in self.layout.bodies]) * self.params.environment.gravity_m_per_s2
+        y_start = np.zeros(2 * self.n_dof)
+        share = weights.sum() / self.n_wheels
+        y_start[self.n_dof - self.n_wheels : self.n_dof] = hertz_compression(share, self.params.hertz_coefficient)
+        ps.set_state(y_start[None, :])
+        ss = static_settings()
+        static_solver = exu.MainSolverStatic()
+        try:
+            ok = bool(static_solver.SolveSystem(ps.mbs, ss))
+        except (exu.ExudynError, RuntimeError, ValueError) as exc:
+            raise RuntimeError(f"Exudyn static solver failed for the {self.model} wagon: {exc}") from exc
+        if not ok:
+            raise RuntimeError(f"Exudyn static solver did not converge for the {self.model} wagon")
+        y = ps.get_state()[0]
+        residual = self._static_residual(ps, ss) / float(weights.max())
+        if not residual <= STATIC_RESIDUAL_LIMIT:
+            raise RuntimeError(
+                f"Exudyn static solution has relative residual {residual:.3g} > {STATIC_RESIDUAL_LIMIT:g}"
+            )
+        self._static = StaticEquilibrium(
+            q=y[: self.n_dof].copy(), contact_forces=ps.contact_forces()[0], residual=float(residual)
+        )
+        return self._static
+
+    @staticmethod
+    def _static_residual(ps: PlanarSystem, ss: exu.SimulationSettings) -> float:
+        """Max-norm of Exudyn's own ODE2 right-hand side (forces) at the current state [N or N m]."""
+        probe = exu.MainSolverStatic()
+        ps.set_state(ps.get_state())  # initial := current, the state the probe initialises from
+        probe.InitializeSolver(ps.mbs, ss)
+        probe.ComputeODE2RHS(ps.mbs)
+        rhs = np.asarray(probe.GetSystemResidual())[: ps.n_ode2]
+        probe.FinalizeSolver(ps.mbs, ss)
+        return float(np.max(np.abs(rhs[ps.dof_index[0]])))
+
+    def linear_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``M, K, D`` of our coordinates from ``mbs.ComputeLinearizedSystem`` about static equilibrium.
+
+        Exudyn linearises the unconstrained ODE2 system; the horizontal
+        coordinates are fixed by ground constraints and carry no stiffness, so
+        selecting the remaining rows/columns is the projection onto the
+        constraint null space. The uniform sign flip ``q = -q_exudyn`` leaves
+        ``M, K, D`` unchanged.
+        """
+        eq = self.static_equilibrium()
+        # speed 1 m/s and t = 0: the leading wheel is at the entry, the others on flat track,
+        # and the track is flat anyway.
+        ps = self._system(1, 1.0, flat_track=True)
+        ps.set_state(eq.state()[None, :])
+        M, K, D = ps.mbs.ComputeLinearizedSystem(static_settings())
+        idx = ps.dof_index[0]
+        sel = np.ix_(idx, idx)
+        return np.asarray(M)[sel], np.asarray(K)[sel], np.asarray(D)[sel]
+
+    def linear_modes(self) -> LinearModes:
+        """Damped modes about static equilibrium: eigenvalues of ``[[0, I], [-M^-1 K, -M^-1 D]]``."""
+        M, K, D = self.linear_matrices()
+        n = self.n_dof
+        Minv = np.linalg.inv(M)
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ D]])
+        lam, vec = np.linalg.eig(A)
+        return LinearModes.from_state_eigen(lam, vec, n)
+
+    # -- time integration ----------------------------------------------------------------
+    def _grid(self, speed_m_s: float) -> StepGrid:
+        period = forcing_period_s(self.params, speed_m_s)
+        return StepGrid(period / steps_per_period(period, self.solver.max_step_s))
+
+    def simulate(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float, t0: float = 0.0) -> Trajectory:
+        """States at exactly ``t_eval`` from ``y0`` at ``t0`` (protocol rule 4); never raises on failure.
+
+        Each interval between consecutive sample times is one Exudyn solve
+        ending exactly at the sample; fixed-step methods use the grid
+        ``h = T / N`` (a whole number of steps whenever the interval is a
+        multiple of ``h``, e.g. stroboscopic samples ``t = n T``).
+        """
+        speed = check_speed(speed_m_s)
+        n = self.n_dof
+        y0 = np.asarray(y0, dtype=float)
+        if y0.shape != (2 * n,):
+            raise ValueError(f"y0: expected shape ({2 * n},), got {y0.shape}")
+        t_eval = np.asarray(t_eval, dtype=float)
+        if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
+            raise ValueError("t_eval: expected a non-empty 1D array of finite times [s]")
+        if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0:
+            raise ValueError(f"t_eval: expected sorted times >= t0 = {t0}, got t_eval[0] = {t_eval[0]}")
+        ps = self._system(1, speed, flat_track=False)
+        chunk = ChunkSolver(self.solver, self._grid(speed))
+        ys = np.empty((t_eval.size, 2 * n))
+        forces = np.empty((t_eval.size, self.n_wheels))
+        status, message = check_finite_state(y0)
+        ps.set_state(y0[None, :])
+        t_prev = float(t0)
+        done = 0
+        if status.ok:
+            for j, t in enumerate(t_eval):
+                if t > t_prev:
+                    ok, message = chunk.run(ps.mbs, t_prev, float(t))
+                    if not ok:
+                        status = Status.SOLVER_FAILURE
+                        break
+                    y = ps.get_state()
+                    status, message = check_finite_state(y)
+                    if not status.ok:
+                        break
+                    ps.set_state(y)  # the end of this chunk is the start of the next
+                    t_prev = float(t)
+                ps.set_time(float(t))
+                ys[j] = ps.get_state()[0]
+                forces[j] = ps.contact_forces()[0]
+                done = j + 1
+        return Trajectory(
+            t=t_eval[:done].copy(),
+            y=ys[:done],
+            contact_forces=forces[:done],
+            status=status,
+            state_names=self.state_names,
+            message=message,
+        )
+
+    def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
+        """Map each row of ``y0s`` (k, 2 n_dof) from ``t0`` to ``t0 + duration`` (protocol rule 6).
+
+        All ``k`` rows are independent copies of the wagon in one Exudyn
+        system, integrated together in one solve (no item couples them; with
+        ``dopri5`` they share the adaptive step).
+        """
+        speed = check_speed(speed_m_s)
+        y0s = np.asarray(y0s, dtype=float)
+        if y0s.ndim != 2 or y0s.shape[1] != 2 * self.n_dof or y0s.shape[0] < 1:
+            raise ValueError(f"y0s: expected shape (k, {2 * self.n_dof}), got {y0s.shape}")
+        if not (np.isfinite(duration) and duration >= 0.0 and np.isfinite(t0)):
+            raise ValueError(f"duration/t0: expected finite t0 and duration >= 0, got {t0!r}, {duration!r}")
+        status, message = check_finite_state(y0s)
+        if not status.ok or duration == 0.0:
+            return FlowResult(y=y0s.copy(), status=status, message=message)
+        ps = self._system(y0s.shape[0], speed, flat_track=False)
+        ps.set_state(y0s)
+        ok, message = ChunkSolver(self.solver, self._grid(speed)).run(ps.mbs, float(t0), float(t0 + duration))
+        y = ps.get_state()
+        if not ok:
+            return FlowResult(y=y, status=Status.SOLVER_FAILURE, message=message)
+        status, message = check_finite_state(y)
+        return FlowResult(y=y, status=status, message=message)
+
+
+def build_model(
+    params: WagonParameters,
+    model: str = "quarter",
+    *,
+    kinematics: str | None = "exact",
+    solver: SolverSettings | None = None,
+    contact_function: str = "symbolic",
+) -> ExudynModel:
+    """Build the Exudyn quarter or half wagon (the registry's ``exudyn`` factory).
+
+    Parameters
+    ----------
+    kinematics : {"exact"} or None
+        A multibody engine has exact rigid-body kinematics; ``"paper"``
+        (small-angle) is rejected. ``None`` means the default, ``"exact"``.
+    solver : SolverSettings or None
+        ``None``: :data:`mbs_models.solver.DEFAULT_SOLVER` (RK44, ``h <= 1e-4 s``).
+    contact_function : {"symbolic", "python", "linear"}
+    """
+    if kinematics not in (None, "exact"):
+        raise ValueError(
+            f'kinematics: the Exudyn engine has exact rigid-body kinematics only ("exact"); got {kinematics!r}. '
+            "Use the reference engine for the paper's small-angle equations."
+        )
+    return ExudynModel(params, model, solver if solver is not None else DEFAULT_SOLVER, contact_function)

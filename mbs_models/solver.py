@@ -1,0 +1,165 @@
+"""Exudyn solver settings and the chunked time integration that hits every sample time exactly.
+
+Integrators (``SolverSettings.method``):
+
+* ``"rk44"`` (default): Exudyn's explicit classical Runge-Kutta, fixed step
+  ``h = T / N`` with ``N = steps_per_period(T, max_step_s)``, so the step
+  divides the forcing period ``T = d / V`` and stroboscopic samples at
+  ``t = n T`` fall on steps. Fourth order; the same scheme and grid as the
+  reference's compiled RK4, so engine differences at equal steps are round-off
+  plus the O(h^4) difference of where each scheme evaluates the (identical)
+  forces. Chosen as default because it is the cheapest accurate choice for a
+  small, non-stiff system and a Hertz force with a kink at contact loss
+  (adaptive control gains nothing there).
+* ``"dopri5"``: Exudyn's adaptive Dormand-Prince 5(4) with ``rtol``/``atol``;
+  ``max_step_s`` caps the step. Every sample time is an integration end
+  point, so samples are exact. In one system of several copies the step
+  size is shared by all copies.
+* ``"genalpha"``: Exudyn's implicit generalized-alpha (second order) with a
+  fixed step ``T / N`` and spectral radius :data:`GENALPHA_SPECTRAL_RADIUS`.
+
+The measured accuracy of each at its default step is in the report of
+issue 3 and in ``tests/test_mbs_engine.py``.
+
+Exudyn's explicit solvers finish "successfully" on states of 1e290, so the
+caller checks every sample with :func:`wagon.model.check_finite_state`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import exudyn as exu
+
+from wagon.model import SolverSettings
+
+#: Exudyn default chosen for this engine (issue 3): RK44 with at most 0.1 ms steps.
+DEFAULT_SOLVER = SolverSettings(method="rk44", max_step_s=1.0e-4)
+
+METHODS: dict[str, exu.DynamicSolverType] = {
+    "rk44": exu.DynamicSolverType.RK44,
+    "dopri5": exu.DynamicSolverType.DOPRI5,
+    "genalpha": exu.DynamicSolverType.GeneralizedAlpha,
+}
+
+#: Generalized-alpha numerical damping: Exudyn requires < 1 with position-level
+#: constraints (our horizontal-coordinate constraints); 0.99 keeps the
+#: high-frequency damping negligible over the wagon's 1-100 Hz modes.
+GENALPHA_SPECTRAL_RADIUS = 0.99
+
+#: Newton tolerances of generalized-alpha and the static solver: far below
+#: the 1e-9 relative agreement the cross-validation asks for.
+NEWTON_RELATIVE_TOLERANCE = 1.0e-12
+NEWTON_ABSOLUTE_TOLERANCE = 1.0e-10
+
+#: A chunk length within this relative distance of a whole number of grid steps
+#: is that number of steps (sample times are sums of periods and float round-off).
+GRID_TOLERANCE = 1.0e-7
+
+
+def check_method(solver: SolverSettings) -> SolverSettings:
+    if solver.method not in METHODS:
+        raise ValueError(f"solver.method: Exudyn engine supports {', '.join(METHODS)}, got {solver.method!r}")
+    return solver
+
+
+def silent_settings() -> exu.SimulationSettings:
+    """Settings that write nothing to disk and print nothing to the console."""
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False
+    ss.solution.sensors.active = False
+    ss.show.computationTime = False
+    ss.show.statistics = False
+    ss.show.globalTimers = False
+    ss.timeIntegration.verboseMode = 0
+    ss.timeIntegration.verboseModeFile = 0
+    ss.staticSolver.verboseMode = 0
+    ss.staticSolver.verboseModeFile = 0
+    return ss
+
+
+def static_settings() -> exu.SimulationSettings:
+    ss = silent_settings()
+    ss.staticSolver.newton.relativeTolerance = NEWTON_RELATIVE_TOLERANCE
+    ss.staticSolver.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE
+    ss.staticSolver.newton.maxIterations = 50
+    # Gravity is applied at once: Newton starts from closed contacts (see static_equilibrium).
+    ss.staticSolver.numberOfLoadSteps = 1
+    ss.staticSolver.useLoadFactor = False
+    return ss
+
+
+def dynamic_settings(solver: SolverSettings) -> exu.SimulationSettings:
+    ss = silent_settings()
+    ti = ss.timeIntegration
+    ti.explicit.computeEndOfStepAccelerations = False  # would double the cost of each step
+    if solver.method == "dopri5":
+        ti.automaticStepSize = True
+        ti.adaptiveStep = True
+        ti.relativeTolerance = solver.rtol
+        ti.absoluteTolerance = solver.atol
+        ti.minimumStepSize = 1.0e-12
+    else:
+        # Fixed steps: Exudyn then computes t = t_start + i h (no accumulated round-off).
+        ti.automaticStepSize = False
+        ti.adaptiveStep = False
+    if solver.method == "genalpha":
+        ti.generalizedAlpha.spectralRadius = GENALPHA_SPECTRAL_RADIUS
+        ti.newton.relativeTolerance = NEWTON_RELATIVE_TOLERANCE
+        ti.newton.absoluteTolerance = NEWTON_ABSOLUTE_TOLERANCE
+        ti.newton.useModifiedNewton = True
+    return ss
+
+
+@dataclass(frozen=True)
+class StepGrid:
+    """Fixed step ``h = T / N`` on which fixed-step methods run [s]."""
+
+    step_s: float
+
+    def steps(self, duration_s: float) -> int:
+        """Steps for a chunk: a whole number of grid steps when the chunk is one, else the next integer."""
+        m = duration_s / self.step_s
+        n = round(m)
+        if n >= 1 and abs(m - n) <= GRID_TOLERANCE * max(1.0, m):
+            return int(n)
+        return max(1, int(math.ceil(m)))
+
+
+class ChunkSolver:
+    """Runs one Exudyn solve per chunk ``[t_a, t_b]``, ending exactly at ``t_b``.
+
+    Calls Exudyn's solver object directly (not ``mbs.SolveDynamic``), so a
+    failure comes back as ``False``/an exception here instead of a printed
+    report, and the settings object is owned by this instance alone.
+    """
+
+    def __init__(self, solver: SolverSettings, grid: StepGrid) -> None:
+        self.solver = solver
+        self.grid = grid
+        self.settings = dynamic_settings(solver)
+        self.settings.timeIntegration.solverType = METHODS[solver.method]
+
+    def run(self, mbs: exu.MainSystem, t_a: float, t_b: float) -> tuple[bool, str]:
+        """Integrate the system's initial state from ``t_a`` to ``t_b``; returns ``(ok, message)``."""
+        ti = self.settings.timeIntegration
+        duration = t_b - t_a
+        if self.solver.method == "dopri5":
+            n = max(1, int(math.ceil(duration / self.solver.max_step_s - GRID_TOLERANCE)))
+        else:
+            n = self.grid.steps(duration)
+        ti.startTime = t_a
+        ti.endTime = t_b
+        ti.numberOfSteps = n
+        if self.solver.method == "genalpha":
+            engine = exu.MainSolverImplicitSecondOrder()
+        else:
+            engine = exu.MainSolverExplicit()
+        try:
+            ok = bool(engine.SolveSystem(mbs, self.settings))
+        except (exu.ExudynError, RuntimeError, ValueError) as exc:  # Exudyn's own solver errors
+            return False, f"Exudyn solver failed between t={t_a:.6g} s and {t_b:.6g} s: {exc}"
+        if not ok:
+            return False, f"Exudyn solver reported failure between t={t_a:.6g} s and {t_b:.6g} s"
+        return True, ""
