@@ -102,3 +102,31 @@ def linear_spring_coefficients(static_force_n: float, static_compression_m: floa
     ``k = k_s`` and ``offset = F_s / k_s - delta_s``.
     """
     return tangent_stiffness_n_per_m, static_force_n / tangent_stiffness_n_per_m - static_compression_m
+
+
+def evaluate_symbolic(wheel: WheelContact, times_s, displacements_m):
+    """Evaluate the recorded symbolic function on a grid, for checking it against the one definition.
+
+    Parameters
+    ----------
+    times_s : array_like, shape (n,)
+    displacements_m : array_like, shape (m,)
+        Exudyn wheelset coordinate ``u`` (up positive) [m].
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        The user function's value ``-F_w`` [N].
+    """
+    import exudyn.itemInterface as eii
+    import numpy as np
+
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+    node = mbs.AddNode(eii.NodePointGround())
+    marker = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=0))
+    connector = mbs.AddObject(eii.ObjectConnectorCoordinateSpringDamper(markerNumbers=[marker, marker]))
+    func = symbolic_user_function(mbs, connector, wheel)
+    return np.array(
+        [[func.Evaluate(mbs, float(t), 0, float(u), 0.0, 0.0, 0.0, 0.0) for u in displacements_m] for t in times_s]
+    )

@@ -57,6 +57,14 @@ NEWTON_ABSOLUTE_TOLERANCE = 1.0e-10
 #: is that number of steps (sample times are sums of periods and float round-off).
 GRID_TOLERANCE = 1.0e-7
 
+#: Exudyn differentiates user-function forces numerically (forward differences,
+#: step ``relativeEpsilon * max(minimumCoordinateSize, |q|)``). The default
+#: minimum size 1e-2 m is ten times the 0.7 mm Hertz compression and gives a
+#: 3e-7 error in the contact stiffness; 1e-4 m brings it to 2.5e-8 (truncation,
+#: ``h / 4 delta``) with round-off still two orders below.
+DIFFERENTIATION_MINIMUM_COORDINATE_M = 1.0e-4
+DIFFERENTIATION_RELATIVE_EPSILON = 1.0e-7
+
 
 def check_method(solver: SolverSettings) -> SolverSettings:
     if solver.method not in METHODS:
@@ -87,6 +95,9 @@ def static_settings() -> exu.SimulationSettings:
     # Gravity is applied at once: Newton starts from closed contacts (see static_equilibrium).
     ss.staticSolver.numberOfLoadSteps = 1
     ss.staticSolver.useLoadFactor = False
+    for newton in (ss.staticSolver.newton, ss.timeIntegration.newton):
+        newton.numericalDifferentiation.minimumCoordinateSize = DIFFERENTIATION_MINIMUM_COORDINATE_M
+        newton.numericalDifferentiation.relativeEpsilon = DIFFERENTIATION_RELATIVE_EPSILON
     return ss
 
 
