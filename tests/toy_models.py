@@ -126,7 +126,7 @@ class ForcedOscillator:
     cubic_stiffness: float = 0.0
     force_amplitude: float = 0.0
     wavelength_m: float = 2.0 * math.pi
-    steps_per_period: int = 200
+    steps_per_period: int = 256
     contact_preload: float = 1.0e3
 
     engine: str = "toy-oscillator"

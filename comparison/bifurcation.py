@@ -1,0 +1,225 @@
+"""Brute-force bifurcation diagrams at one speed: stroboscopic samples after a transient.
+
+One column of the paper's bifurcation diagram (Figs. 2-3): start from a given
+state, discard a transient, then record ``n_s`` stroboscopic samples
+``x_n = x(t_first + n T)`` of every coordinate and, from
+``samples_per_period`` equally spaced samples inside each sampled period, the
+per-period maximum (and minimum) of ``q - q_static``. The end state is returned
+so that a sweep can seed the next speed (forward or backward sweeps, the
+state carried over as in ChaosTools.jl ``orbitdiagram``).
+
+Two modes:
+
+* ``"fixed"`` -- the stated transient ``transient_periods`` (the paper's setting);
+* ``"settled"`` -- at least ``transient_periods``, then further chunks of
+  ``settle_chunk_periods`` until the **settling criterion** holds or
+  ``max_transient_periods`` is reached::
+
+      residual = min_{p = 1..max_check_period}  max_n ||x_{n+p} - x_n||_2 / size  <  settle_tol,
+
+  over the Poincaré points ``x_n`` of the last chunk, with ``size`` the
+  Euclidean norm of the per-coordinate half-ranges of the densely sampled
+  motion in that chunk (the orbit's size, so the test is relative to the
+  motion, not to the static offset). A period-p motion whose Poincaré points
+  repeat to ``settle_tol`` of its size passes with ``settled_period = p``; a
+  quasi-periodic or chaotic motion never passes and stops at
+  ``max_transient_periods`` with ``settled = False``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from comparison.orbits import first_periodic_section, start_state
+from comparison.results import BruteForceResult
+from wagon.model import Model, Status, check_speed
+
+#: Default settling tolerance: the Poincaré points repeat to 1e-4 of the orbit's
+#: size, i.e. a 0.1 mm motion is settled to 0.01 um, below any reading of a diagram.
+DEFAULT_SETTLE_TOL = 1.0e-4
+
+#: Size floor (SI units) below which the motion counts as a point: the residual
+#: is then divided by this instead of the size (an equilibrium settles on its
+#: absolute repetition, not on 0/0).
+SIZE_FLOOR = 1.0e-12
+
+MODES = ("fixed", "settled")
+
+
+def repetition_residual(points: np.ndarray, size: float, max_check_period: int) -> tuple[float, int]:
+    """``min_p max_n ||x_{n+p} - x_n||_2 / max(size, SIZE_FLOOR)`` and its minimising ``p``.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 2 n_dof)
+        Consecutive Poincaré points.
+    size : float
+    max_check_period : int
+
+    Returns
+    -------
+    residual : float
+        ``inf`` when fewer than ``p + 1`` points exist for every ``p``.
+    period : int
+        Minimising ``p`` (0 if none could be checked).
+    """
+    best, best_p = math.inf, 0
+    scale = max(size, SIZE_FLOOR)
+    for p in range(1, max_check_period + 1):
+        if points.shape[0] <= p:
+            break
+        r = float(np.max(np.linalg.norm(points[p:] - points[:-p], axis=1))) / scale
+        if r < best:
+            best, best_p = r, p
+    return best, best_p
+
+
+def motion_size(y: np.ndarray) -> float:
+    """Euclidean norm of the per-coordinate half-ranges of dense samples ``y`` (n, 2 n_dof) [SI]."""
+    return float(np.linalg.norm(0.5 * (np.max(y, axis=0) - np.min(y, axis=0))))
+
+
+def _dense(
+    model: Model, x: np.ndarray, t: float, n_periods: int, T: float, spp: int, speed: float
+):
+    """Simulate ``n_periods`` from a section ``t`` with ``spp`` samples per period, end point included."""
+    t_eval = t + T * np.arange(n_periods * spp + 1) / spp
+    return model.simulate(x, t_eval, speed, t0=t)
+
+
+def brute_force(
+    model: Model,
+    speed_m_s: float,
+    y0: np.ndarray | None = None,
+    *,
+    t0: float | None = None,
+    transient_periods: int = 200,
+    n_samples: int = 50,
+    samples_per_period: int = 64,
+    mode: str = "fixed",
+    settle_tol: float = DEFAULT_SETTLE_TOL,
+    max_transient_periods: int = 20_000,
+    settle_chunk_periods: int = 50,
+    max_check_period: int = 12,
+) -> BruteForceResult:
+    """Stroboscopic samples and per-period maxima at one speed after a transient.
+
+    Parameters
+    ----------
+    model : Model
+    speed_m_s : float
+        [m/s].
+    y0 : ndarray, shape (2 n_dof,), optional
+        Start state; ``None``: static equilibrium at ``t = 0``. A given ``y0``
+        with ``t0=None`` is a section state (e.g. ``end_state`` of the
+        previous speed), see :func:`comparison.orbits.start_state`.
+    t0 : float, optional
+        [s].
+    transient_periods : int
+        Forcing periods discarded (the minimum in ``"settled"`` mode). The
+        first sample is the first section ``n T >= t0 + transient_periods T``
+        with every wheel on the irregularity.
+    n_samples : int
+        Stroboscopic samples ``n_s`` (>= 1).
+    samples_per_period : int
+        Dense samples per period for the per-period extrema and the size.
+    mode : {"fixed", "settled"}
+    settle_tol, max_transient_periods, settle_chunk_periods, max_check_period
+        Settling criterion (module docstring).
+
+    Returns
+    -------
+    BruteForceResult
+        ``transient_periods`` is the number actually discarded. In ``"fixed"``
+        mode ``settled``/``residual`` report the criterion evaluated on the
+        sampled window (information only).
+    """
+    speed = check_speed(speed_m_s)
+    if mode not in MODES:
+        raise ValueError(f"mode: expected one of {MODES}, got {mode!r}")
+    if n_samples < 1 or samples_per_period < 1:
+        raise ValueError("n_samples and samples_per_period: expected integers >= 1")
+    T, n0 = first_periodic_section(model, speed)
+    y, t = start_state(model, speed, y0, t0)
+    q_static = model.static_equilibrium().q
+    n_dof = model.n_dof
+    n_state = 2 * n_dof
+    k_first = max(n0, int(math.ceil((t + transient_periods * T) / T - 1e-9)))
+    t_first = k_first * T
+    criterion = (
+        f"min over p=1..{max_check_period} of max_n ||x(n+p)-x(n)||_2 / size < {settle_tol:g} "
+        f"(size: norm of per-coordinate half-ranges over the last {settle_chunk_periods} periods"
+        f"{'' if mode == 'settled' else ' -- evaluated on the sampled window, fixed mode'})"
+    )
+
+    def failed(status: Status, message: str, x_end: np.ndarray, t_end: float, n_tr: int) -> BruteForceResult:
+        return BruteForceResult(
+            speed=speed, period_s=T, mode=mode, samples=np.zeros((0, n_state)), sample_times_s=np.zeros(0),
+            q_static=q_static, period_max_rel_static=np.zeros((0, n_dof)),
+            period_min_rel_static=np.zeros((0, n_dof)), max_rel_static=np.full(n_dof, np.nan),
+            transient_periods=n_tr, samples_per_period=int(samples_per_period), settled_criterion=criterion,
+            settled=False, settled_period=0, residual=math.nan, end_state=x_end, end_time_s=t_end,
+            status=status, message=message,
+        )
+
+    # Transient up to the first section (t may not be a section of this speed).
+    x = y
+    if t_first > t:
+        res = model.flow(y[None, :], t, t_first - t, speed)
+        x = np.asarray(res.y, dtype=float)[0]
+        if not res.status.ok:
+            return failed(res.status, f"transient: {res.message}", x, t_first, 0)
+    n_tr = int(round((t_first - t) / T))
+    settled, residual, p_set = False, math.nan, 0
+    message = ""
+    if mode == "settled":
+        while True:
+            traj = _dense(model, x, t_first, settle_chunk_periods, T, samples_per_period, speed)
+            if not traj.status.ok:
+                return failed(traj.status, f"settling: {traj.message}", x, t_first, n_tr)
+            pts = traj.y[::samples_per_period]
+            residual, p_set = repetition_residual(pts, motion_size(traj.y), max_check_period)
+            x = traj.y[-1]
+            t_first += settle_chunk_periods * T
+            n_tr += settle_chunk_periods
+            if residual < settle_tol:
+                settled = True
+                break
+            if n_tr >= max_transient_periods:
+                message = f"not settled after {n_tr} periods (residual {residual:.3g})"
+                p_set = 0
+                break
+    traj = _dense(model, x, t_first, n_samples, T, samples_per_period, speed)
+    if not traj.status.ok:
+        return failed(traj.status, f"sampling: {traj.message}", x, t_first, n_tr)
+    dense = traj.y
+    samples = dense[: n_samples * samples_per_period : samples_per_period]
+    rel = dense[: n_samples * samples_per_period, :n_dof] - q_static
+    per = rel.reshape(n_samples, samples_per_period, n_dof)
+    if mode == "fixed":
+        residual, p_set = repetition_residual(samples, motion_size(dense), max_check_period)
+        settled = residual < settle_tol
+        p_set = p_set if settled else 0
+    return BruteForceResult(
+        speed=speed,
+        period_s=T,
+        mode=mode,
+        samples=samples,
+        sample_times_s=t_first + T * np.arange(n_samples),
+        q_static=q_static,
+        period_max_rel_static=per.max(axis=1),
+        period_min_rel_static=per.min(axis=1),
+        max_rel_static=np.max(np.abs(rel), axis=0),
+        transient_periods=n_tr,
+        samples_per_period=int(samples_per_period),
+        settled_criterion=criterion,
+        settled=bool(settled),
+        settled_period=int(p_set),
+        residual=float(residual),
+        end_state=dense[-1].copy(),
+        end_time_s=t_first + n_samples * T,
+        status=Status.SUCCESS,
+        message=message,
+    )

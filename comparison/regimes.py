@@ -1,0 +1,182 @@
+"""Regime classification of a motion: period-n, quasi-periodic or chaotic.
+
+Two pieces of evidence are combined, and every threshold is stored in the
+:class:`~comparison.results.RegimeResult`:
+
+1. **Clustering of the Poincaré points.** The attractor size is the Euclidean
+   norm of the per-coordinate half-ranges of the motion (SI; from the dense
+   samples of a brute-force run, or of the points themselves). Points are
+   grouped by leader clustering (in time order, each point joins the nearest
+   existing centre within ``cluster_tol_rel * size``, else starts a cluster).
+   The motion is **period-n** when there are ``n <= max_period`` clusters and
+   the cluster labels repeat with period ``n`` along the sequence
+   (``label[k + n] == label[k]`` for every ``k``). A set smaller than
+   ``abs_size_floor`` is one point: period-1.
+2. **The sign of the largest Lyapunov exponent** (any method of
+   :mod:`comparison.lyapunov`). With ``z = max(mle_zero_tol_per_s, 3 * uncertainty)``,
+   a non-periodic set is **chaotic** when ``mle > z`` and **quasi-periodic**
+   when ``|mle| <= z`` (an invariant torus has a zero exponent). A clearly
+   negative exponent with scattered points, or no exponent at all, gives
+   ``"unresolved"``: the points are not yet on the attractor (transient) or the
+   evidence is missing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from comparison.results import BruteForceResult, LyapunovResult, RegimeResult
+from wagon.model import Status
+
+#: Cluster radius relative to the attractor size. Points of a period-n orbit
+#: that has settled to the brute-force criterion (1e-4 of the size, see
+#: comparison.bifurcation.DEFAULT_SETTLE_TOL) fall well within it, while the
+#: distinct points of a period-n orbit are separated by a fair fraction of the size.
+DEFAULT_CLUSTER_TOL_REL = 1.0e-2
+
+#: Below this size (SI: m, rad, m/s, rad/s) the set is a single point: 1 nm is
+#: far below what the integrators or the paper resolve.
+DEFAULT_ABS_SIZE_FLOOR = 1.0e-9
+
+#: Exponents with |mle| below this [1/s] count as zero: 1e-3 1/s is a growth by
+#: e over 1000 s, slower than any transient of interest, and a decade below the
+#: slowest decay of the wagon's lightly damped car-body modes.
+DEFAULT_MLE_ZERO_TOL = 1.0e-3
+
+DEFAULT_MAX_PERIOD = 32
+
+
+def attractor_size(points: np.ndarray) -> float:
+    """Euclidean norm of the per-coordinate half-ranges of ``points`` (n, k) [SI]."""
+    points = np.asarray(points, dtype=float)
+    if points.shape[0] == 0:
+        return math.nan
+    return float(np.linalg.norm(0.5 * (points.max(axis=0) - points.min(axis=0))))
+
+
+def leader_clusters(points: np.ndarray, radius: float) -> np.ndarray:
+    """Leader clustering in time order: labels, shape (n,), 0-based in order of first appearance."""
+    centres: list[np.ndarray] = []
+    labels = np.empty(points.shape[0], dtype=int)
+    for i, p in enumerate(points):
+        if centres:
+            d = np.linalg.norm(np.asarray(centres) - p, axis=1)
+            j = int(np.argmin(d))
+            if d[j] <= radius:
+                labels[i] = j
+                continue
+        centres.append(p)
+        labels[i] = len(centres) - 1
+    return labels
+
+
+def label_period(labels: np.ndarray, max_period: int) -> int:
+    """Smallest ``p <= max_period`` with ``labels[k + p] == labels[k]`` for all k (0 if none)."""
+    for p in range(1, max_period + 1):
+        if labels.size <= p:
+            break
+        if np.array_equal(labels[p:], labels[:-p]):
+            return p
+    return 0
+
+
+def classify_regime(
+    points: np.ndarray,
+    *,
+    mle_per_s: float = math.nan,
+    mle_uncertainty_per_s: float = 0.0,
+    cluster_tol_rel: float = DEFAULT_CLUSTER_TOL_REL,
+    abs_size_floor: float = DEFAULT_ABS_SIZE_FLOOR,
+    max_period: int = DEFAULT_MAX_PERIOD,
+    mle_zero_tol_per_s: float = DEFAULT_MLE_ZERO_TOL,
+    size: float | None = None,
+    status: Status = Status.SUCCESS,
+) -> RegimeResult:
+    """Classify consecutive Poincaré points, with the Lyapunov sign for non-periodic sets.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, k)
+        Consecutive stroboscopic samples (any subset of coordinates, SI).
+    mle_per_s, mle_uncertainty_per_s : float
+        Largest Lyapunov exponent and its uncertainty [1/s]; NaN if unknown.
+    cluster_tol_rel, abs_size_floor, max_period, mle_zero_tol_per_s
+        Thresholds (module docstring); stored in the result.
+    size : float, optional
+        Attractor size (SI) the cluster radius refers to. Default: the
+        half-range norm of ``points`` themselves, which is right for a set of
+        several distinct points but not for a single noisy point (its spread
+        *is* the noise): pass the size of the motion (e.g. from dense samples,
+        as :func:`classify_brute_force` does) to classify period-1 reliably.
+    status : Status
+        Status of the run the points come from (a failed run gives ``"unresolved"``).
+
+    Returns
+    -------
+    RegimeResult
+    """
+    points = np.asarray(points, dtype=float)
+    size = attractor_size(points) if size is None else float(size)
+
+    def result(regime: str, period: int, n_clusters: int, message: str) -> RegimeResult:
+        return RegimeResult(
+            regime=regime, period=period, n_clusters=n_clusters, size=size, cluster_tol_rel=float(cluster_tol_rel),
+            abs_size_floor=float(abs_size_floor), max_period=int(max_period), mle_per_s=float(mle_per_s),
+            mle_uncertainty_per_s=float(mle_uncertainty_per_s), mle_zero_tol_per_s=float(mle_zero_tol_per_s),
+            status=status, message=message,
+        )
+
+    if not status.ok or points.shape[0] == 0 or not np.all(np.isfinite(points)):
+        return result("unresolved", 0, 0, "no usable Poincaré points")
+    if size <= abs_size_floor:
+        return result("periodic", 1, 1, "")
+    labels = leader_clusters(points, cluster_tol_rel * size)
+    n_clusters = int(labels.max()) + 1
+    p = label_period(labels, max_period)
+    if p and p == n_clusters:
+        note = "" if points.shape[0] >= 2 * p else f"only {points.shape[0]} points for period {p}"
+        return result("periodic", p, n_clusters, note)
+    if math.isnan(mle_per_s):
+        return result("unresolved", 0, n_clusters, "not periodic and no Lyapunov exponent given")
+    zero = max(mle_zero_tol_per_s, 3.0 * (mle_uncertainty_per_s if math.isfinite(mle_uncertainty_per_s) else 0.0))
+    if mle_per_s > zero:
+        return result("chaotic", 0, n_clusters, "")
+    if mle_per_s >= -zero:
+        return result("quasi_periodic", 0, n_clusters, "")
+    return result("unresolved", 0, n_clusters, "not periodic but a negative exponent: transient not decayed")
+
+
+def classify_brute_force(
+    brute: BruteForceResult,
+    lyapunov: LyapunovResult | None = None,
+    *,
+    coordinates: slice | None = None,
+    **thresholds: float,
+) -> RegimeResult:
+    """:func:`classify_regime` on a brute-force result's displacement samples and an optional exponent.
+
+    The points are the displacement part ``q`` of the stroboscopic samples
+    (columns ``coordinates`` of it, default all), and the size is the norm of
+    the per-coordinate half-ranges of the densely sampled motion
+    (``period_max_rel_static`` / ``period_min_rel_static``), so that a period-1
+    motion with a round-off-sized spread of its points is one cluster.
+    ``thresholds`` are passed on (``cluster_tol_rel``, ``abs_size_floor``,
+    ``max_period``, ``mle_zero_tol_per_s``).
+    """
+    cols = slice(None) if coordinates is None else coordinates
+    n_dof = brute.q_static.size
+    pts = brute.samples[:, :n_dof][:, cols]
+    status = brute.status
+    size = math.nan
+    if brute.samples.shape[0]:
+        hi = brute.period_max_rel_static.max(axis=0)[cols]
+        lo = brute.period_min_rel_static.min(axis=0)[cols]
+        size = float(np.linalg.norm(0.5 * (hi - lo)))
+    mle, unc = math.nan, 0.0
+    if lyapunov is not None:
+        mle, unc = lyapunov.mle_per_s, lyapunov.uncertainty_per_s
+        if not lyapunov.status.ok:
+            mle = math.nan
+    return classify_regime(pts, mle_per_s=mle, mle_uncertainty_per_s=unc, size=size, status=status, **thresholds)
