@@ -22,9 +22,9 @@ from wagon.contact import hertz_force, hertz_stiffness
 from wagon.model import BLOWUP_BOUND
 from wagon.track import irregularity
 
-_hertz_force = numba.njit(cache=True)(hertz_force)
-_hertz_stiffness = numba.njit(cache=True)(hertz_stiffness)
-_irregularity = numba.njit(cache=True)(irregularity)
+_hertz_force = numba.njit(cache=True, inline="always")(hertz_force)
+_hertz_stiffness = numba.njit(cache=True, inline="always")(hertz_stiffness)
+_irregularity = numba.njit(cache=True, inline="always")(irregularity)
 
 #: ``System.kinematics`` codes.
 PAPER = 0
@@ -64,6 +64,10 @@ class System(NamedTuple):
         Per spring-damper: ``(z_a, theta_a, z_b, theta_b)`` coordinate indices, -1 where absent.
     el_par : ndarray, shape (ne, 4)
         Per spring-damper: ``(s_a, s_b, k, c)``.
+    lin_row, lin_col : ndarray of int64, shape (nnz,)
+        Positions of the nonzeros of ``M^-1 K`` or ``M^-1 C``.
+    lin_k, lin_c : ndarray, shape (nnz,)
+        ``M^-1 K`` and ``M^-1 C`` at those positions.
     """
 
     kinematics: int
@@ -78,58 +82,93 @@ class System(NamedTuple):
     wavelength: float
     el_dof: np.ndarray
     el_par: np.ndarray
+    lin_row: np.ndarray
+    lin_col: np.ndarray
+    lin_k: np.ndarray
+    lin_c: np.ndarray
 
 
-@numba.njit(cache=True)
-def compression(sy, t, y, speed, i):
-    """Compression ``delta_i = z_wi - eta_i(t)`` [m] of contact ``i``."""
-    return y[sy.wheel_dof[i]] - _irregularity(t, speed, sy.offsets[i], sy.depth, sy.wavelength)
+@numba.njit(cache=True, inline="always")
+def _track(offsets, depth, wavelength, t, speed, eta):
+    """``eta[i] = eta_i(t)`` [m] for every wheel (``wagon.track.irregularity``)."""
+    for i in range(offsets.shape[0]):
+        eta[i] = _irregularity(t, speed, offsets[i], depth, wavelength)
+
+
+@numba.njit(cache=True, inline="always")
+def _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, y, eta, out):
+    """``out = f(y)`` for paper kinematics given the rail heights ``eta`` (nw,); allocation-free.
+
+    The fields of :class:`System` come as separate arrays: reading an array out
+    of a named tuple inside the step loop costs a reference-count round trip
+    each time (measured: about twice the cost of the whole right-hand side).
+    """
+    n = minv.shape[0]
+    for i in range(n):
+        out[i] = y[n + i]
+        out[n + i] = gacc[i]
+    # M^-1 C and M^-1 K are sparse: loop over their stored nonzeros only
+    for e in range(lin_row.shape[0]):
+        j = lin_col[e]
+        out[n + lin_row[e]] -= lin_k[e] * y[j] + lin_c[e] * y[n + j]
+    for i in range(wheel_dof.shape[0]):
+        d = wheel_dof[i]
+        out[n + d] -= minv[d] * _hertz_force(y[d] - eta[i], hertz_g)
+
+
+@numba.njit(cache=True, inline="always")
+def _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, y, eta, out):
+    """``out = f(y)`` for exact planar kinematics (``s sin theta``), given ``eta``; allocation-free."""
+    n = minv.shape[0]
+    for i in range(n):
+        out[i] = y[n + i]
+        out[n + i] = gacc[i]
+    for e in range(el_dof.shape[0]):
+        za, tha, zb, thb = el_dof[e, 0], el_dof[e, 1], el_dof[e, 2], el_dof[e, 3]
+        s_a, s_b, k, c = el_par[e, 0], el_par[e, 1], el_par[e, 2], el_par[e, 3]
+        delta = y[za]
+        rate = y[n + za]
+        wa = 0.0
+        wb = 0.0
+        if tha >= 0:
+            wa = s_a * math.cos(y[tha])
+            delta += s_a * math.sin(y[tha])
+            rate += wa * y[n + tha]
+        if zb >= 0:
+            delta -= y[zb]
+            rate -= y[n + zb]
+        if thb >= 0:
+            wb = s_b * math.cos(y[thb])
+            delta -= s_b * math.sin(y[thb])
+            rate -= wb * y[n + thb]
+        f = k * delta + c * rate
+        out[n + za] -= minv[za] * f
+        if tha >= 0:
+            out[n + tha] -= minv[tha] * f * wa
+        if zb >= 0:
+            out[n + zb] += minv[zb] * f
+        if thb >= 0:
+            out[n + thb] += minv[thb] * f * wb
+    for i in range(wheel_dof.shape[0]):
+        d = wheel_dof[i]
+        out[n + d] -= minv[d] * _hertz_force(y[d] - eta[i], hertz_g)
 
 
 @numba.njit(cache=True)
 def rhs(sy, t, y, speed, out):
-    """``out[:] = f(t, y)``, shape (2n,); allocation-free."""
-    n = sy.minv.shape[0]
-    for i in range(n):
-        out[i] = y[n + i]
+    """``out[:] = f(t, y)``, shape (2n,) (pointwise use; the loops call the inlined core)."""
+    eta = np.empty(sy.offsets.shape[0])
+    _track(sy.offsets, sy.depth, sy.wavelength, t, speed, eta)
     if sy.kinematics == PAPER:
-        for i in range(n):
-            acc = sy.gacc[i]
-            for j in range(n):
-                acc -= sy.mc[i, j] * y[n + j] + sy.mk[i, j] * y[j]
-            out[n + i] = acc
+        _accel_paper(sy.minv, sy.gacc, sy.lin_row, sy.lin_col, sy.lin_k, sy.lin_c, sy.wheel_dof, sy.hertz_g, y, eta, out)
     else:
-        for i in range(n):
-            out[n + i] = sy.gacc[i]
-        for e in range(sy.el_dof.shape[0]):
-            za, tha, zb, thb = sy.el_dof[e, 0], sy.el_dof[e, 1], sy.el_dof[e, 2], sy.el_dof[e, 3]
-            s_a, s_b, k, c = sy.el_par[e, 0], sy.el_par[e, 1], sy.el_par[e, 2], sy.el_par[e, 3]
-            delta = y[za]
-            rate = y[n + za]
-            wa = 0.0
-            wb = 0.0
-            if tha >= 0:
-                wa = s_a * math.cos(y[tha])
-                delta += s_a * math.sin(y[tha])
-                rate += wa * y[n + tha]
-            if zb >= 0:
-                delta -= y[zb]
-                rate -= y[n + zb]
-            if thb >= 0:
-                wb = s_b * math.cos(y[thb])
-                delta -= s_b * math.sin(y[thb])
-                rate -= wb * y[n + thb]
-            f = k * delta + c * rate
-            out[n + za] -= sy.minv[za] * f
-            if tha >= 0:
-                out[n + tha] -= sy.minv[tha] * f * wa
-            if zb >= 0:
-                out[n + zb] += sy.minv[zb] * f
-            if thb >= 0:
-                out[n + thb] += sy.minv[thb] * f * wb
-    for i in range(sy.wheel_dof.shape[0]):
-        d = sy.wheel_dof[i]
-        out[n + d] -= sy.minv[d] * _hertz_force(compression(sy, t, y, speed, i), sy.hertz_g)
+        _accel_exact(sy.minv, sy.gacc, sy.el_dof, sy.el_par, sy.wheel_dof, sy.hertz_g, y, eta, out)
+
+
+@numba.njit(cache=True, inline="always")
+def compression(sy, t, y, speed, i):
+    """Compression ``delta_i = z_wi - eta_i(t)`` [m] of contact ``i``."""
+    return y[sy.wheel_dof[i]] - _irregularity(t, speed, sy.offsets[i], sy.depth, sy.wavelength)
 
 
 @numba.njit(cache=True)
@@ -202,7 +241,7 @@ def jacobian(sy, t, y, speed, out):
         out[n + d, d] -= sy.minv[d] * _hertz_stiffness(compression(sy, t, y, speed, i), sy.hertz_g)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def is_blowup(y):
     """True when ``y`` holds a non-finite entry or one beyond ``BLOWUP_BOUND``."""
     for i in range(y.shape[0]):
@@ -212,22 +251,82 @@ def is_blowup(y):
     return False
 
 
+# The step loops come in two copies, one per kinematics, each with its
+# right-hand side inlined: a branch on the kinematics anywhere inside the step
+# loop was measured to double the cost of a step (LLVM then keeps the arrays'
+# data in memory instead of registers). The kinematics is chosen once per call
+# of ``_advance``, i.e. once per output sample.
+
+
 @numba.njit(cache=True)
-def rk4_step(sy, t, y, h, speed, k1, k2, k3, k4, tmp, out):
-    """One classical RK4 step from ``(t, y)`` of size ``h`` into ``out`` (may alias neither input)."""
+def _advance_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, offsets, depth, wavelength,
+                   speed, t_start, h, n_steps, y, work, eta):
+    """``n_steps`` RK4 steps of ``h`` from ``t_start``, ``y`` updated in place; True on blow-up.
+
+    ``work`` is scratch of shape (6, 2n); ``eta`` of shape (nw,). The rail is
+    evaluated three times per step (``t``, ``t + h/2``, ``t + h``), not four.
+    """
     m = y.shape[0]
-    rhs(sy, t, y, speed, k1)
-    for i in range(m):
-        tmp[i] = y[i] + 0.5 * h * k1[i]
-    rhs(sy, t + 0.5 * h, tmp, speed, k2)
-    for i in range(m):
-        tmp[i] = y[i] + 0.5 * h * k2[i]
-    rhs(sy, t + 0.5 * h, tmp, speed, k3)
-    for i in range(m):
-        tmp[i] = y[i] + h * k3[i]
-    rhs(sy, t + h, tmp, speed, k4)
-    for i in range(m):
-        out[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
+    for step in range(n_steps):
+        t = t_start + step * h
+        _track(offsets, depth, wavelength, t, speed, eta)
+        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, y, eta, k1)
+        for i in range(m):
+            tmp[i] = y[i] + 0.5 * h * k1[i]
+        _track(offsets, depth, wavelength, t + 0.5 * h, speed, eta)
+        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, tmp, eta, k2)
+        for i in range(m):
+            tmp[i] = y[i] + 0.5 * h * k2[i]
+        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, tmp, eta, k3)
+        for i in range(m):
+            tmp[i] = y[i] + h * k3[i]
+        _track(offsets, depth, wavelength, t + h, speed, eta)
+        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, tmp, eta, k4)
+        for i in range(m):
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if is_blowup(y):
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _advance_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, offsets, depth, wavelength,
+                   speed, t_start, h, n_steps, y, work, eta):
+    """As :func:`_advance_paper`, for exact kinematics."""
+    m = y.shape[0]
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
+    for step in range(n_steps):
+        t = t_start + step * h
+        _track(offsets, depth, wavelength, t, speed, eta)
+        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, y, eta, k1)
+        for i in range(m):
+            tmp[i] = y[i] + 0.5 * h * k1[i]
+        _track(offsets, depth, wavelength, t + 0.5 * h, speed, eta)
+        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, tmp, eta, k2)
+        for i in range(m):
+            tmp[i] = y[i] + 0.5 * h * k2[i]
+        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, tmp, eta, k3)
+        for i in range(m):
+            tmp[i] = y[i] + h * k3[i]
+        _track(offsets, depth, wavelength, t + h, speed, eta)
+        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, tmp, eta, k4)
+        for i in range(m):
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if is_blowup(y):
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def advance(sy, speed, t_start, h, n_steps, y, work, eta):
+    """``n_steps`` RK4 steps of ``h`` from ``t_start`` on ``y`` (in place); True on blow-up."""
+    if sy.kinematics == PAPER:
+        return _advance_paper(sy.minv, sy.gacc, sy.lin_row, sy.lin_col, sy.lin_k, sy.lin_c, sy.wheel_dof,
+                              sy.hertz_g, sy.offsets, sy.depth, sy.wavelength, speed, t_start, h, n_steps,
+                              y, work, eta)
+    return _advance_exact(sy.minv, sy.gacc, sy.el_dof, sy.el_par, sy.wheel_dof, sy.hertz_g, sy.offsets,
+                          sy.depth, sy.wavelength, speed, t_start, h, n_steps, y, work, eta)
 
 
 @numba.njit(cache=True)
@@ -235,7 +334,7 @@ def simulate_rk4(sy, y0, t0, h, t_eval, speed, out_y, out_f):
     """RK4 on the grid ``t0 + k h``; states at ``t_eval`` (sorted, >= t0) into ``out_y``.
 
     An output off the grid is reached by a partial step from the last grid
-    point into a scratch array, so the grid itself is never disturbed.
+    point on a copy, so the grid itself is never disturbed.
 
     Returns
     -------
@@ -246,31 +345,25 @@ def simulate_rk4(sy, y0, t0, h, t_eval, speed, out_y, out_f):
     """
     m = y0.shape[0]
     y = y0.copy()
-    ynew = np.empty(m)
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    tmp = np.empty(m)
-    tol = GRID_TOL * h
+    part = np.empty(m)
+    work = np.empty((6, m))
+    eta = np.empty(sy.offsets.shape[0])
     k = 0
     if is_blowup(y):
         return 0, BLOWUP
     for j in range(t_eval.shape[0]):
         te = t_eval[j]
-        while t0 + (k + 1) * h <= te + tol:
-            rk4_step(sy, t0 + k * h, y, h, speed, k1, k2, k3, k4, tmp, ynew)
-            k += 1
-            if is_blowup(ynew):
+        k_target = int(math.floor((te - t0) / h + GRID_TOL))
+        if k_target > k:
+            if advance(sy, speed, t0 + k * h, h, k_target - k, y, work, eta):
                 return j, BLOWUP
-            y[:] = ynew
-        tg = t0 + k * h
-        dt = te - tg
-        if dt > tol:
-            rk4_step(sy, tg, y, dt, speed, k1, k2, k3, k4, tmp, ynew)
-            if is_blowup(ynew):
+            k = k_target
+        dt = te - (t0 + k * h)
+        if dt > GRID_TOL * h:
+            part[:] = y
+            if advance(sy, speed, t0 + k * h, dt, 1, part, work, eta):
                 return j, BLOWUP
-            out_y[j, :] = ynew
+            out_y[j, :] = part
         else:
             out_y[j, :] = y
         contact_forces(sy, te, out_y[j], speed, out_f[j])
@@ -287,25 +380,13 @@ def flow_rk4(sy, y0s, t0, h, n_steps, last_dt, speed, out):
     nrow, m = y0s.shape
     status = np.zeros(nrow, dtype=np.int64)
     y = np.empty(m)
-    ynew = np.empty(m)
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    tmp = np.empty(m)
+    work = np.empty((6, m))
+    eta = np.empty(sy.offsets.shape[0])
     for r in range(nrow):
         y[:] = y0s[r]
-        bad = is_blowup(y)
-        step = 0
-        while step < n_steps and not bad:
-            rk4_step(sy, t0 + step * h, y, h, speed, k1, k2, k3, k4, tmp, ynew)
-            step += 1
-            bad = is_blowup(ynew)
-            y[:] = ynew
+        bad = is_blowup(y) or advance(sy, speed, t0, h, n_steps, y, work, eta)
         if not bad and last_dt > 0.0:
-            rk4_step(sy, t0 + n_steps * h, y, last_dt, speed, k1, k2, k3, k4, tmp, ynew)
-            bad = is_blowup(ynew)
-            y[:] = ynew
+            bad = advance(sy, speed, t0 + n_steps * h, last_dt, 1, y, work, eta)
         if bad:
             status[r] = BLOWUP
             out[r, :] = np.nan

@@ -74,12 +74,15 @@ def make_system(params: WagonParameters, model: str, kinematics: str, *, flat: b
             b = topo.bodies[el.body_b]
             el_dof[e, 2], el_dof[e, 3] = b.z_dof, b.pitch_dof
         el_par[e] = (el.lever_a_m, el.lever_b_m, el.stiffness_n_per_m, el.damping_n_s_per_m)
+    mc = minv[:, None] * mats.C
+    mk = minv[:, None] * mats.K
+    rows, cols = np.nonzero((mc != 0.0) | (mk != 0.0))
     return kernels.System(
         kinematics=kernels.PAPER if kinematics == "paper" else kernels.EXACT,
         minv=minv,
         gacc=minv * mats.Fg,
-        mc=minv[:, None] * mats.C,
-        mk=minv[:, None] * mats.K,
+        mc=mc,
+        mk=mk,
         wheel_dof=np.array(topo.wheel_dofs, dtype=np.int64),
         offsets=np.asarray(wheel_offsets_m(params, model), dtype=float),
         hertz_g=float(params.hertz_coefficient),
@@ -87,6 +90,10 @@ def make_system(params: WagonParameters, model: str, kinematics: str, *, flat: b
         wavelength=float(params.track.irregularity_wavelength_m),
         el_dof=el_dof,
         el_par=el_par,
+        lin_row=rows.astype(np.int64),
+        lin_col=cols.astype(np.int64),
+        lin_k=np.ascontiguousarray(mk[rows, cols]),
+        lin_c=np.ascontiguousarray(mc[rows, cols]),
     )
 
 
@@ -277,7 +284,8 @@ class ReferenceModel:
                     codes[r] = kernels.BLOWUP
         else:
             n_steps, last = self._grid(float(duration), self.step_size(speed))
-            codes = kernels.flow_rk4(self._system, y0s, float(t0), self.step_size(speed), n_steps, last, speed, out)
+            codes = kernels.flow_rk4(
+                self._system, y0s, float(t0), self.step_size(speed), n_steps, last, speed, out)
         failed = np.flatnonzero(codes != kernels.OK)
         if failed.size:
             return FlowResult(y=out, status=Status.BLOWUP, message=f"rows {failed.tolist()} blew up (set to NaN)")
