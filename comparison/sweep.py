@@ -37,8 +37,17 @@ import numpy as np
 from tqdm import tqdm
 
 from comparison.store import CorruptEntryWarning, ResultStore, make_entry, utc_now
-from comparison.tasks import Task, TaskOutput, unique_tasks
+from comparison.tasks import (
+    BifurcationSettings,
+    LyapunovSettings,
+    OrbitSettings,
+    Task,
+    TaskOutput,
+    speed_chain,
+    unique_tasks,
+)
 from wagon.model import Status
+from wagon.parameters import WagonParameters
 
 #: Multiprocessing start method (see the module docstring for why not ``fork``).
 START_METHOD = "spawn"
@@ -299,3 +308,77 @@ def _store_crash(task: Task, store: ResultStore, message: str) -> TaskReport:
     )
     store.put(entry)
     return TaskReport(entry.key, entry.label, entry.outcome, entry.message, entry.wall_s)
+
+
+# -- speed sweeps -----------------------------------------------------------------------------------
+
+#: Continuation choices: which chains run, each seeded by the previous speed's stored state.
+CONTINUATIONS = ("off", "forward", "backward", "both")
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """The tasks of one speed of one chain of a speed sweep.
+
+    Attributes
+    ----------
+    direction : {"forward", "backward", "none"}
+        The chain (``"none"``: unseeded, every speed from static equilibrium).
+    bifurcation : Task
+        The brute-force task (Poincare samples, per-period maxima, contact).
+    lyapunov, orbit : Task or None
+        Companion tasks at the same speed (Lyapunov tasks are never seeded:
+        each starts from static equilibrium after its own transient).
+    """
+
+    direction: str
+    bifurcation: Task
+    lyapunov: Task | None = None
+    orbit: Task | None = None
+
+
+def plan_speed_sweep(
+    speeds_m_s: Sequence[float],
+    *,
+    engine: str,
+    model: str,
+    kinematics: str,
+    params: WagonParameters,
+    bifurcation: BifurcationSettings,
+    lyapunov: LyapunovSettings | None = None,
+    orbit: OrbitSettings | None = None,
+    continuation: str = "off",
+) -> tuple[list[SweepPoint], list[Task]]:
+    """The points of a speed sweep and the (deduplicated) tasks that compute them.
+
+    ``continuation`` selects the chains: ``"off"`` (each speed unseeded),
+    ``"forward"`` (ascending, seeded), ``"backward"`` (descending, seeded)
+    or ``"both"`` (the two chains, run side by side). Orbit tasks follow the
+    same chains, seeded by the previous speed's orbit.
+    """
+    if continuation not in CONTINUATIONS:
+        raise ValueError(f"continuation: expected one of {', '.join(CONTINUATIONS)}, got {continuation!r}")
+    directions = {"off": ["none"], "forward": ["forward"], "backward": ["backward"], "both": ["forward", "backward"]}
+    common = dict(engine=engine, model=model, kinematics=kinematics, params=params)
+    lyap_tasks = {}
+    if lyapunov is not None:
+        for v in speeds_m_s:
+            lyap_tasks[float(v)] = Task(speed_m_s=float(v), analysis="lyapunov", settings=lyapunov, **common)
+    points: list[SweepPoint] = []
+    tasks: list[Task] = []
+    for direction in directions[continuation]:
+        seeded = direction != "none"
+        chain_dir = "forward" if direction == "none" else direction
+        bif = speed_chain(
+            speeds_m_s, analysis="bifurcation", settings=bifurcation, direction=chain_dir, seeded=seeded, **common
+        )
+        orb = (
+            speed_chain(speeds_m_s, analysis="orbit", settings=orbit, direction=chain_dir, seeded=seeded, **common)
+            if orbit is not None
+            else [None] * len(bif)
+        )
+        for b, o in zip(bif, orb, strict=True):
+            points.append(SweepPoint(direction, b, lyap_tasks.get(b.speed_m_s), o))
+        tasks += bif + [o for o in orb if o is not None]
+    tasks += list(lyap_tasks.values())
+    return points, unique_tasks(tasks)

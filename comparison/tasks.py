@@ -28,11 +28,12 @@ import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Protocol
+from typing import Any, ClassVar, Literal, Protocol
 
 import numpy as np
 
 from comparison.registry import build_model, check_engine_options
+from comparison.results import AnalysisResult, BruteForceResult, OrbitResult
 from wagon.model import Model, SolverSettings, Status, check_speed, m_s_to_kmh
 from wagon.parameters import WagonParameters
 
@@ -303,3 +304,341 @@ def unique_tasks(tasks: Iterable[Task]) -> list[Task]:
             seen.add(task.key)
             out.append(task)
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Runners: adapters from a Task to the analyses of comparison.orbits / lyapunov / bifurcation.
+# Imports are local so that importing this module (in every worker) stays cheap.
+# ---------------------------------------------------------------------------------------------
+
+#: Default samples per forcing period of the dense profile of an orbit: 400 resolves the
+#: contact-loss fraction to 0.25 % of a period and the wheel force peaks of the ~10 Hz
+#: wheelset-bounce content at V = 100 km/h (T = 0.39 s: ~100 samples per bounce cycle).
+PROFILE_SAMPLES_PER_PERIOD = 400
+
+
+@dataclass(frozen=True)
+class OrbitSettings:
+    """Settings of the ``orbit`` analysis (shooting plus the orbit's dense profile).
+
+    Attributes
+    ----------
+    period_n : int
+        Forcing periods of the orbit sought.
+    seed_transient_periods : int
+        Forcing periods simulated from static equilibrium to make the first
+        guess when the task is not seeded (or its seed failed).
+    tol : float
+        Newton tolerance on ``||P^n(x) - x||_inf`` (SI); see ``comparison.orbits.DEFAULT_TOL``.
+    max_iter : int
+        Newton iterations.
+    monodromy : str
+        ``"auto"``, ``"tangent"``, ``"fd-central"`` or ``"fd-forward"`` (``comparison.orbits``).
+    profile_samples_per_period : int
+        Samples per forcing period of the simulated orbit used for amplitudes and contact forces.
+    """
+
+    period_n: int = 1
+    seed_transient_periods: int = 20
+    tol: float = 1.0e-10
+    max_iter: int = 20
+    monodromy: str = "auto"
+    profile_samples_per_period: int = PROFILE_SAMPLES_PER_PERIOD
+
+
+@dataclass(frozen=True, eq=False)
+class OrbitProfile(AnalysisResult):
+    """One period of a converged orbit, densely sampled.
+
+    Attributes
+    ----------
+    samples_per_period : int
+        Samples per forcing period (the orbit's ``period_n`` periods are all sampled).
+    q_static : ndarray, shape (n_dof,)
+        Static equilibrium the relative fields refer to [m, rad].
+    peak_to_peak : ndarray, shape (n_dof,)
+        ``max q - min q`` over the orbit [m, rad].
+    max_rel_static : ndarray, shape (n_dof,)
+        ``max |q - q_static|`` over the orbit [m, rad].
+    min_contact_force_n, max_contact_force_n : float
+        Extremes of the wheel-rail forces over all wheels [N].
+    contact_loss_fraction : ndarray, shape (n_wheels,)
+        Fraction of the orbit's samples with zero wheel-rail force, per wheel.
+    status : Status
+    message : str
+    """
+
+    result_type: ClassVar[str] = "orbit_profile"
+
+    samples_per_period: int
+    q_static: np.ndarray
+    peak_to_peak: np.ndarray
+    max_rel_static: np.ndarray
+    min_contact_force_n: float
+    max_contact_force_n: float
+    contact_loss_fraction: np.ndarray
+    status: Status
+    message: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class OrbitPoint(AnalysisResult):
+    """The ``orbit`` task's result: the shooting result and, when it converged, the orbit's profile.
+
+    Attributes
+    ----------
+    orbit : OrbitResult
+    profile : OrbitProfile or None
+        ``None`` when shooting did not converge.
+    seeded : bool
+        The first guess came from the previous speed's orbit (else from a transient from static).
+    status : Status
+        The shooting's status, or the profile's when that failed.
+    message : str
+    """
+
+    result_type: ClassVar[str] = "orbit_point"
+
+    orbit: OrbitResult
+    profile: OrbitProfile | None
+    seeded: bool
+    status: Status
+    message: str = ""
+
+
+def orbit_profile(model: Model, orbit: OrbitResult, samples_per_period: int) -> OrbitProfile:
+    """Simulate one period of ``orbit`` from its Poincare state and measure amplitudes and contact."""
+    n_samples = int(samples_per_period) * orbit.period_n
+    duration = orbit.period_n * orbit.period_s
+    # the end point n T is the start point again: sample [t0, t0 + nT) once each
+    t_eval = orbit.t0_s + duration * np.arange(n_samples) / n_samples
+    eq = model.static_equilibrium()
+    traj = model.simulate(orbit.poincare_state, t_eval, orbit.speed, t0=orbit.t0_s)
+    n_dof, n_wheels = model.n_dof, model.n_wheels
+    if not traj.status.ok or traj.t.size != n_samples:
+        nan = np.full(n_dof, np.nan)
+        return OrbitProfile(
+            samples_per_period=int(samples_per_period),
+            q_static=eq.q,
+            peak_to_peak=nan,
+            max_rel_static=nan,
+            min_contact_force_n=math.nan,
+            max_contact_force_n=math.nan,
+            contact_loss_fraction=np.full(n_wheels, np.nan),
+            status=traj.status if not traj.status.ok else Status.SOLVER_FAILURE,
+            message=traj.message or "orbit profile: fewer samples than requested",
+        )
+    q = traj.q
+    forces = traj.contact_forces
+    return OrbitProfile(
+        samples_per_period=int(samples_per_period),
+        q_static=eq.q,
+        peak_to_peak=q.max(axis=0) - q.min(axis=0),
+        max_rel_static=np.max(np.abs(q - eq.q), axis=0),
+        min_contact_force_n=float(forces.min()),
+        max_contact_force_n=float(forces.max()),
+        contact_loss_fraction=np.mean(forces <= 0.0, axis=0),
+        status=Status.SUCCESS,
+    )
+
+
+def _unstarted_orbit(model: Model, speed_m_s: float, s: OrbitSettings, status: Status, message: str) -> OrbitResult:
+    """An orbit result for a shooting that could not start (its first guess failed)."""
+    from comparison.orbits import first_periodic_section
+
+    T, n0 = first_periodic_section(model, speed_m_s)
+    n = 2 * model.n_dof
+    return OrbitResult(
+        speed=speed_m_s,
+        period_n=s.period_n,
+        period_s=T,
+        t0_s=n0 * T,
+        converged=False,
+        residual=math.inf,
+        iterations=0,
+        poincare_state=np.full(n, np.nan),
+        monodromy=np.full((n, n), np.nan),
+        multipliers=np.full(n, np.nan, dtype=complex),
+        stable=False,
+        mle_per_s=math.nan,
+        monodromy_method="",
+        fd_rel_step=0.0,
+        tol=s.tol,
+        status=status,
+        message=message,
+    )
+
+
+def run_orbit(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """Shoot a period-n orbit at the task's speed; the seed is the previous speed's Poincare state.
+
+    The continued quantity is the orbit's section state (``end_state`` =
+    ``poincare_state`` of a converged orbit), which is what natural
+    continuation along speed carries.
+    """
+    from comparison import orbits
+
+    s: OrbitSettings = task.settings
+    model = task.build_model()
+    if seed is None:
+        guess, status, message = orbits.seed_from_static(model, task.speed_m_s, s.seed_transient_periods)
+        if not status.ok:
+            failed = _unstarted_orbit(model, task.speed_m_s, s, status, f"seed transient: {message}")
+            return TaskOutput(OrbitPoint(failed, None, False, status, failed.message), None)
+    else:
+        guess = seed
+    orbit = orbits.shoot_orbit(
+        model, task.speed_m_s, guess, period_n=s.period_n, tol=s.tol, max_iter=s.max_iter, monodromy=s.monodromy
+    )
+    if not (orbit.status.ok and orbit.converged):
+        return TaskOutput(OrbitPoint(orbit, None, seed is not None, orbit.status, orbit.message), None)
+    profile = orbit_profile(model, orbit, s.profile_samples_per_period)
+    point = OrbitPoint(orbit, profile, seed is not None, profile.status, profile.message)
+    return TaskOutput(point, orbit.poincare_state if profile.status.ok else None)
+
+
+#: Lyapunov methods a task can ask for -> the ``LyapunovResult.method`` label they produce.
+LYAPUNOV_METHODS = {"benettin": "benettin", "tangent": "tangent-qr", "floquet": "floquet"}
+
+
+@dataclass(frozen=True)
+class LyapunovSettings:
+    """Settings of the ``lyapunov`` analysis.
+
+    Attributes
+    ----------
+    method : {"benettin", "tangent", "floquet"}
+        Two trajectories (any engine), tangent-linear QR (engines with an exact
+        tangent), or ``ln|mu_max| / (n T)`` of the orbit found by shooting.
+    transient_periods, n_periods, renorm_periods, n_blocks : int
+        As :func:`comparison.lyapunov.mle_benettin` (ignored by ``floquet``).
+    d0 : float
+        Benettin separation (Euclidean norm of the SI state).
+    orbit : OrbitSettings
+        Shooting settings of ``floquet``.
+    """
+
+    method: str = "benettin"
+    transient_periods: int = 200
+    n_periods: int = 1000
+    renorm_periods: int = 1
+    n_blocks: int = 8
+    d0: float = 1.0e-8
+    orbit: OrbitSettings = OrbitSettings()
+
+    def __post_init__(self) -> None:
+        if self.method not in LYAPUNOV_METHODS:
+            raise ValueError(f"method: expected one of {', '.join(LYAPUNOV_METHODS)}, got {self.method!r}")
+
+
+def run_lyapunov(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """Largest Lyapunov exponent at the task's speed (``seed``: a section state to start from)."""
+    from comparison import lyapunov
+
+    s: LyapunovSettings = task.settings
+    if s.method == "floquet":
+        orbit_task = dataclasses.replace(task, analysis="orbit", settings=s.orbit, seed_from=None)
+        point: OrbitPoint = run_orbit(orbit_task, seed).result
+        return TaskOutput(lyapunov.mle_from_orbit(point.orbit), None)
+    model = task.build_model()
+    common = dict(
+        transient_periods=s.transient_periods, n_periods=s.n_periods, renorm_periods=s.renorm_periods,
+        n_blocks=s.n_blocks,
+    )
+    if s.method == "tangent":
+        result = lyapunov.lyapunov_spectrum_tangent(model, task.speed_m_s, seed, **common)
+    else:
+        result = lyapunov.mle_benettin(model, task.speed_m_s, seed, d0=s.d0, **common)
+    return TaskOutput(result, None)
+
+
+@dataclass(frozen=True)
+class BifurcationSettings:
+    """Settings of the ``bifurcation`` analysis (one column of a brute-force diagram).
+
+    Attributes
+    ----------
+    mode : {"fixed", "settled"}
+        The stated transient (the paper's setting) or a transient extended until
+        the settling criterion of :mod:`comparison.bifurcation` holds.
+    transient_periods, n_samples, samples_per_period : int
+        As :func:`comparison.bifurcation.brute_force`.
+    settle_tol, max_transient_periods, settle_chunk_periods, max_check_period
+        Settling criterion (``comparison.bifurcation`` module docstring).
+    contact : bool
+        Also simulate the sampled window again, from its first sample, to
+        measure the wheel-rail forces (the brute-force result does not keep
+        them); costs ``n_samples`` more periods.
+    """
+
+    mode: str = "fixed"
+    transient_periods: int = 200
+    n_samples: int = 50
+    samples_per_period: int = 64
+    settle_tol: float = 1.0e-4
+    max_transient_periods: int = 20_000
+    settle_chunk_periods: int = 50
+    max_check_period: int = 12
+    contact: bool = True
+
+
+@dataclass(frozen=True, eq=False)
+class BruteForcePoint(AnalysisResult):
+    """The ``bifurcation`` task's result: the brute-force column and the contact over its sampled window.
+
+    Attributes
+    ----------
+    brute : BruteForceResult
+    contact_loss_fraction : ndarray, shape (n_wheels,)
+        Fraction of the dense samples of the sampled window with zero wheel-rail
+        force, per wheel (NaN when not measured).
+    min_contact_force_n, max_contact_force_n : float
+        Extremes over all wheels and the sampled window [N] (NaN when not measured).
+    status : Status
+    message : str
+    """
+
+    result_type: ClassVar[str] = "brute_force_point"
+
+    brute: BruteForceResult
+    contact_loss_fraction: np.ndarray
+    min_contact_force_n: float
+    max_contact_force_n: float
+    status: Status
+    message: str = ""
+
+
+def run_bifurcation(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """Brute-force column at the task's speed, started from ``seed`` (a section state) or static equilibrium."""
+    from comparison.bifurcation import brute_force
+
+    s: BifurcationSettings = task.settings
+    model = task.build_model()
+    brute = brute_force(
+        model,
+        task.speed_m_s,
+        seed,
+        transient_periods=s.transient_periods,
+        n_samples=s.n_samples,
+        samples_per_period=s.samples_per_period,
+        mode=s.mode,
+        settle_tol=s.settle_tol,
+        max_transient_periods=s.max_transient_periods,
+        settle_chunk_periods=s.settle_chunk_periods,
+        max_check_period=s.max_check_period,
+    )
+    nan_wheels = np.full(model.n_wheels, np.nan)
+    if not brute.status.ok:
+        return TaskOutput(BruteForcePoint(brute, nan_wheels, math.nan, math.nan, brute.status, brute.message), None)
+    loss, f_min, f_max, status, message = nan_wheels, math.nan, math.nan, brute.status, brute.message
+    if s.contact:
+        n = s.n_samples * s.samples_per_period
+        t_eval = brute.sample_times_s[0] + brute.period_s * np.arange(n) / s.samples_per_period
+        traj = model.simulate(brute.samples[0], t_eval, task.speed_m_s, t0=float(brute.sample_times_s[0]))
+        if traj.status.ok and traj.t.size == n:
+            forces = traj.contact_forces
+            loss, f_min, f_max = np.mean(forces <= 0.0, axis=0), float(forces.min()), float(forces.max())
+        else:
+            status, message = traj.status if not traj.status.ok else Status.SOLVER_FAILURE, f"contact: {traj.message}"
+    point = BruteForcePoint(brute, loss, f_min, f_max, status, message)
+    return TaskOutput(point, brute.end_state if status.ok else None)

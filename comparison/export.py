@@ -1,0 +1,150 @@
+"""Tidy CSV exports of a sweep, read from the result store alone.
+
+* ``poincare.csv``: one row per (speed, engine, model, kinematics, direction,
+  coordinate, stroboscopic sample): ``value_mm`` is ``q(t_n) - q_static`` in
+  mm for displacements and in **mrad for pitch angles** (the ``unit`` column
+  says which).
+* ``summary.csv``: one row per speed and chain: regime and period (from the
+  Poincaré points and, when computed, the Lyapunov exponent:
+  :func:`comparison.regimes.classify_brute_force`), the largest Lyapunov
+  exponent, the leading Floquet multiplier modulus of the orbit (when
+  orbits were computed), the largest per-wheel contact-loss fraction of the
+  sampled window, and the status.
+
+A point whose task is missing or failed still gets a summary row (with its
+status), so a reader sees the gap rather than a silently shorter table.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from comparison.store import ResultStore, StoredEntry
+from comparison.sweep import SweepPoint
+from comparison.tasks import BruteForcePoint, OrbitPoint, Task
+from wagon.model import dof_names
+
+POINCARE_COLUMNS = ("speed_kmh", "engine", "model", "kinematics", "direction", "state", "sample", "value_mm", "unit")
+SUMMARY_COLUMNS = (
+    "speed_kmh",
+    "engine",
+    "model",
+    "kinematics",
+    "direction",
+    "regime",
+    "period",
+    "mle_per_s",
+    "mle_method",
+    "leading_abs_mu",
+    "contact_loss_fraction_max",
+    "transient_periods",
+    "status",
+    "message",
+)
+
+#: mm per m and mrad per rad (report units).
+REPORT_SCALE = 1.0e3
+
+
+def unit_of(state: str) -> str:
+    return "mrad" if state.endswith("pitch") else "mm"
+
+
+def _entry(store: ResultStore, task: Task | None) -> StoredEntry | None:
+    return None if task is None else store.get(task.key)
+
+
+def _num(x: float) -> str:
+    return "" if x is None or not math.isfinite(float(x)) else repr(float(x))
+
+
+def write_poincare_csv(path: str | Path, points: Sequence[SweepPoint], store: ResultStore) -> int:
+    """Write ``poincare.csv``; returns the number of data rows."""
+    rows = 0
+    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(POINCARE_COLUMNS)
+        for point in points:
+            task = point.bifurcation
+            entry = _entry(store, task)
+            if entry is None or not entry.ok:
+                continue
+            brute = BruteForcePoint.from_dict(entry.result).brute
+            names = dof_names(task.model)
+            rel = brute.samples[:, : len(names)] - brute.q_static
+            for j, name in enumerate(names):
+                for n in range(rel.shape[0]):
+                    writer.writerow(
+                        [
+                            repr(task.speed_kmh),
+                            task.engine,
+                            task.model,
+                            task.kinematics,
+                            point.direction,
+                            name,
+                            n,
+                            repr(float(rel[n, j] * REPORT_SCALE)),
+                            unit_of(name),
+                        ]
+                    )
+                    rows += 1
+    return rows
+
+
+def summary_row(point: SweepPoint, store: ResultStore) -> dict[str, str]:
+    """One ``summary.csv`` row (strings, empty where not available)."""
+    from comparison.lyapunov import mle_from_orbit
+    from comparison.regimes import classify_brute_force
+    from comparison.results import LyapunovResult
+
+    task = point.bifurcation
+    row = {c: "" for c in SUMMARY_COLUMNS}
+    row.update(
+        speed_kmh=repr(task.speed_kmh),
+        engine=task.engine,
+        model=task.model,
+        kinematics=task.kinematics,
+        direction=point.direction,
+    )
+    entry = _entry(store, task)
+    lyap_entry = _entry(store, point.lyapunov)
+    orbit_entry = _entry(store, point.orbit)
+    lyap = LyapunovResult.from_dict(lyap_entry.result) if lyap_entry is not None and lyap_entry.ok else None
+    orbit = OrbitPoint.from_dict(orbit_entry.result).orbit if orbit_entry is not None and orbit_entry.ok else None
+    if lyap is None and orbit is not None and orbit.converged:
+        lyap = mle_from_orbit(orbit)
+    if lyap is not None:
+        row.update(mle_per_s=_num(lyap.mle_per_s), mle_method=lyap.method)
+    if orbit is not None and orbit.converged:
+        row["leading_abs_mu"] = _num(float(np.abs(orbit.multipliers[0])))
+    if entry is None:
+        row.update(status="missing", message="no valid stored result")
+        return row
+    row.update(status=entry.status, message=entry.message)
+    if not entry.ok:
+        return row
+    bf = BruteForcePoint.from_dict(entry.result)
+    regime = classify_brute_force(bf.brute, lyap)
+    loss = bf.contact_loss_fraction
+    row.update(
+        regime=regime.regime,
+        period=str(regime.period) if regime.period else "",
+        contact_loss_fraction_max=_num(float(np.max(loss)) if loss.size else math.nan),
+        transient_periods=str(bf.brute.transient_periods),
+    )
+    return row
+
+
+def write_summary_csv(path: str | Path, points: Sequence[SweepPoint], store: ResultStore) -> int:
+    """Write ``summary.csv`` (one row per point, in sweep order); returns the number of rows."""
+    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=SUMMARY_COLUMNS)
+        writer.writeheader()
+        for point in points:
+            writer.writerow(summary_row(point, store))
+    return len(points)

@@ -1,0 +1,392 @@
+"""``wagon-study orbit | lyapunov | sweep``: the analysis subcommands.
+
+Every input is checked (through :mod:`reports.cli_common`) before any
+computation; a bad value exits with code 2 and one line naming the field.
+Displacements are printed in mm and pitch angles in mrad, relative to static
+equilibrium unless a field says otherwise; exponents in 1/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from comparison.export import write_poincare_csv, write_summary_csv
+from comparison.store import CorruptEntryWarning, ResultStore
+from comparison.sweep import CONTINUATIONS, default_workers, plan_speed_sweep, run_tasks
+from comparison.tasks import (
+    LYAPUNOV_METHODS,
+    PROFILE_SAMPLES_PER_PERIOD,
+    BifurcationSettings,
+    LyapunovSettings,
+    OrbitPoint,
+    OrbitSettings,
+    Task,
+    run_lyapunov,
+    run_orbit,
+)
+from reports.cli_common import (
+    UsageError,
+    check_positive_int,
+    check_speed_kmh,
+    model_from_args,
+    parameters_from_args,
+    parse_speed_range,
+    print_json,
+)
+from wagon.model import TangentModel, dof_names, kmh_to_m_s, state_names
+
+#: Millimetres per metre and milliradians per radian: the report's units for displacement and pitch.
+MM_PER_M = 1.0e3
+MRAD_PER_RAD = 1.0e3
+
+
+def _finite(x: float) -> float | None:
+    """A JSON-safe number: non-finite values become null (strict JSON has no NaN)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def to_report_units(name: str, value_si: float) -> float:
+    """mm for a displacement, mrad for a pitch angle (state name ending in ``pitch``)."""
+    return float(value_si) * (MRAD_PER_RAD if name.endswith("pitch") else MM_PER_M)
+
+
+def _per_dof_mm(model_kind: str, values_si: np.ndarray) -> dict[str, float | None]:
+    return {n: _finite(to_report_units(n, v)) for n, v in zip(dof_names(model_kind), values_si, strict=True)}
+
+
+def _task_from_args(args: argparse.Namespace, analysis: str, settings: Any) -> Task:
+    """Resolve the shared arguments into a task; every check happens here, before any computation."""
+    speed = check_speed_kmh(args.speed)
+    params = parameters_from_args(args)
+    choice = model_from_args(args)
+    return Task(
+        engine=choice.engine,
+        model=choice.model,
+        kinematics=choice.kinematics,
+        params=params,
+        speed_m_s=speed,
+        analysis=analysis,
+        settings=settings,
+    )
+
+
+# -- orbit -------------------------------------------------------------------------------------------
+
+
+def orbit_payload(task: Task, point: OrbitPoint) -> dict[str, Any]:
+    """The ``orbit --json`` document of one orbit task."""
+    orbit, profile = point.orbit, point.profile
+    n_dof = len(dof_names(task.model))
+    nan_dof = np.full(n_dof, np.nan)
+    return {
+        "engine": task.engine,
+        "model": task.model,
+        "kinematics": task.kinematics,
+        "speed_kmh": task.speed_kmh,
+        "status": point.status.value,
+        "message": point.message,
+        "converged": bool(orbit.converged),
+        "residual": _finite(orbit.residual),
+        "iterations": int(orbit.iterations),
+        "period_n": int(orbit.period_n),
+        "period_s": float(orbit.period_s),
+        "poincare_time_s": float(orbit.t0_s),
+        "state_names": list(state_names(task.model)),
+        "poincare_state_units": "SI (m, rad, m/s, rad/s), absolute from the unloaded reference, positive down",
+        "poincare_state": [_finite(v) for v in orbit.poincare_state],
+        "floquet_multipliers_abs": [_finite(v) for v in np.abs(orbit.multipliers)],
+        "stable": bool(orbit.stable),
+        "monodromy_method": orbit.monodromy_method,
+        "mle_per_s": _finite(orbit.mle_per_s),
+        "mle_method": "floquet: ln|mu_max| / (n T)",
+        "amplitude_units": "mm for displacements, mrad for pitch",
+        "peak_to_peak_mm": _per_dof_mm(task.model, profile.peak_to_peak if profile else nan_dof),
+        "max_rel_static_mm": _per_dof_mm(task.model, profile.max_rel_static if profile else nan_dof),
+        "min_contact_force_n": _finite(profile.min_contact_force_n) if profile else None,
+        "max_contact_force_n": _finite(profile.max_contact_force_n) if profile else None,
+        "contact_loss_fraction": [_finite(v) for v in profile.contact_loss_fraction] if profile else None,
+    }
+
+
+def _orbit_settings(args: argparse.Namespace) -> OrbitSettings:
+    return OrbitSettings(
+        period_n=check_positive_int(args.period_n, "period-n"),
+        seed_transient_periods=check_positive_int(args.transient_periods, "transient-periods"),
+        profile_samples_per_period=check_positive_int(args.samples_per_period, "samples-per-period"),
+    )
+
+
+def _cmd_orbit(args: argparse.Namespace) -> int:
+    settings = _orbit_settings(args)
+    task = _task_from_args(args, "orbit", settings)
+    point: OrbitPoint = run_orbit(task, None).result
+    payload = orbit_payload(task, point)
+    if args.json:
+        print_json(payload)
+    else:
+        state = "converged" if payload["converged"] else "NOT converged"
+        print(
+            f"period-{settings.period_n} orbit ({task.engine}, {task.model}, {task.kinematics}) "
+            f"at {task.speed_kmh:g} km/h: "
+            f"{state}, residual {orbit_residual(payload)}, {'stable' if payload['stable'] else 'unstable'}"
+        )
+        print("  |mu| = " + ", ".join(_fmt(v) for v in payload["floquet_multipliers_abs"]))
+        print(f"  MLE (Floquet) = {_fmt(payload['mle_per_s'])} 1/s")
+        print("  peak-to-peak / max |x - x_static|  (mm, pitch mrad):")
+        for name in payload["peak_to_peak_mm"]:
+            print(
+                f"    {name:<16s} {_fmt(payload['peak_to_peak_mm'][name])}  {_fmt(payload['max_rel_static_mm'][name])}"
+            )
+        if payload["contact_loss_fraction"] is not None:
+            print(
+                f"  contact force {_fmt(payload['min_contact_force_n'])} .. {_fmt(payload['max_contact_force_n'])} N, "
+                f"loss fraction per wheel {', '.join(_fmt(v) for v in payload['contact_loss_fraction'])}"
+            )
+        if payload["message"]:
+            print(f"  note: {payload['message']}")
+    return 0 if payload["converged"] and point.status.ok else 1
+
+
+def orbit_residual(payload: dict[str, Any]) -> str:
+    return _fmt(payload["residual"])
+
+
+def _fmt(v: float | None) -> str:
+    return "nan" if v is None else f"{v:.6g}"
+
+
+# -- lyapunov ----------------------------------------------------------------------------------------
+
+
+def _cmd_lyapunov(args: argparse.Namespace) -> int:
+    if args.method not in LYAPUNOV_METHODS:
+        raise UsageError(f"method: expected one of {', '.join(LYAPUNOV_METHODS)}, got {args.method!r}")
+    settings = LyapunovSettings(
+        method=args.method,
+        transient_periods=check_positive_int(args.transient_periods, "transient-periods"),
+        n_periods=check_positive_int(args.periods, "periods"),
+        renorm_periods=check_positive_int(args.renorm_periods, "renorm-periods"),
+        orbit=OrbitSettings(seed_transient_periods=check_positive_int(args.transient_periods, "transient-periods")),
+    )
+    task = _task_from_args(args, "lyapunov", settings)
+    if settings.method == "tangent" and not isinstance(task.build_model(), TangentModel):
+        raise UsageError(
+            f"method: engine {task.engine!r} has no exact tangent-linear flow; use --method benettin or floquet"
+        )
+    result = run_lyapunov(task, None).result
+    payload = {
+        "engine": task.engine,
+        "model": task.model,
+        "kinematics": task.kinematics,
+        "speed_kmh": task.speed_kmh,
+        "method": result.method,
+        "mle_per_s": _finite(result.mle_per_s),
+        "uncertainty_per_s": _finite(result.uncertainty_per_s),
+        "spectrum_per_s": [_finite(v) for v in result.spectrum_per_s],
+        "transient_periods": int(result.transient_periods),
+        "n_periods": int(result.n_periods),
+        "renorm_periods": int(result.renorm_periods),
+        "period_s": float(result.period_s),
+        "status": result.status.value,
+        "message": result.message,
+    }
+    if args.json:
+        print_json(payload)
+    else:
+        print(
+            f"MLE ({payload['method']}, {task.engine}, {task.model}, {task.kinematics}) at {task.speed_kmh:g} km/h: "
+            f"{_fmt(payload['mle_per_s'])} +- {_fmt(payload['uncertainty_per_s'])} 1/s "
+            f"over {payload['n_periods']} periods after {payload['transient_periods']}"
+        )
+        if payload["spectrum_per_s"]:
+            print("  spectrum [1/s]: " + ", ".join(_fmt(v) for v in payload["spectrum_per_s"]))
+        if payload["message"]:
+            print(f"  note: {payload['message']}")
+    return 0 if result.status.ok else 1
+
+
+# -- registration ------------------------------------------------------------------------------------
+
+
+def register(subparsers: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]) -> None:
+    """Add ``orbit``, ``lyapunov`` and ``sweep`` to the ``wagon-study`` parser."""
+    p = subparsers.add_parser(
+        "orbit",
+        parents=parents,
+        help="periodic orbit at one speed by shooting (Newton on the period map), with Floquet multipliers, "
+        "amplitudes (mm, pitch mrad) and contact forces over the orbit",
+    )
+    p.add_argument("--speed", required=True, help="train speed [km/h], in (0, 500]")
+    p.add_argument("--period-n", default="1", help="forcing periods of the orbit sought (default 1)")
+    p.add_argument(
+        "--transient-periods",
+        default="20",
+        help="forcing periods simulated from static equilibrium to make the first guess (default 20)",
+    )
+    p.add_argument(
+        "--samples-per-period",
+        default=str(PROFILE_SAMPLES_PER_PERIOD),
+        help=f"samples per forcing period of the orbit's profile (default {PROFILE_SAMPLES_PER_PERIOD})",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=_cmd_orbit)
+
+    defaults = LyapunovSettings()
+    p = subparsers.add_parser(
+        "lyapunov",
+        parents=parents,
+        help="maximum Lyapunov exponent of the whole system at one speed [1/s]",
+    )
+    p.add_argument("--speed", required=True, help="train speed [km/h], in (0, 500]")
+    p.add_argument(
+        "--method",
+        default="benettin",
+        help="benettin (two trajectories, any engine), tangent (tangent-linear QR with the full spectrum; "
+        "engines with an exact tangent only) or floquet (ln|mu_max|/T of the orbit found by shooting); "
+        "default benettin",
+    )
+    p.add_argument(
+        "--transient-periods",
+        default=str(defaults.transient_periods),
+        help=f"forcing periods discarded before averaging (default {defaults.transient_periods})",
+    )
+    p.add_argument(
+        "--periods",
+        default=str(defaults.n_periods),
+        help=f"forcing periods averaged over (default {defaults.n_periods})",
+    )
+    p.add_argument(
+        "--renorm-periods",
+        default=str(defaults.renorm_periods),
+        help=f"renormalisation interval in forcing periods (default {defaults.renorm_periods})",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=_cmd_lyapunov)
+
+    bdef = BifurcationSettings()
+    p = subparsers.add_parser(
+        "sweep",
+        parents=parents,
+        help="brute-force bifurcation sweep over speed (optionally with Lyapunov exponents and periodic orbits); "
+        "results go to a resumable store in --out, with poincare.csv and summary.csv",
+    )
+    p.add_argument(
+        "--speeds", required=True, help="START:STOP:STEP in km/h (STOP included when on the grid) or a comma list"
+    )
+    tr = p.add_mutually_exclusive_group()
+    tr.add_argument(
+        "--transient-periods",
+        default=None,
+        help=f"forcing periods discarded before sampling (default {bdef.transient_periods}); "
+        "with --settled: the minimum",
+    )
+    tr.add_argument(
+        "--settled",
+        action="store_true",
+        help="extend each transient until the Poincare points repeat to the settling tolerance "
+        f"({bdef.settle_tol:g} of the motion's size), at most {bdef.max_transient_periods} periods",
+    )
+    p.add_argument(
+        "--samples", default=str(bdef.n_samples), help=f"Poincare samples per speed (default {bdef.n_samples})"
+    )
+    p.add_argument(
+        "--lyapunov",
+        default=None,
+        metavar="METHOD",
+        help="also compute the largest Lyapunov exponent at each speed: benettin, tangent or floquet",
+    )
+    p.add_argument(
+        "--lyapunov-periods",
+        default=str(LyapunovSettings().n_periods),
+        help=f"forcing periods averaged by --lyapunov (default {LyapunovSettings().n_periods})",
+    )
+    p.add_argument(
+        "--orbits", action="store_true", help="also shoot the period-1 orbit at each speed (Floquet multipliers)"
+    )
+    p.add_argument(
+        "--continuation",
+        default="off",
+        help="seed each speed with the previous speed's stored end state: off (every speed from static "
+        "equilibrium, the default), forward, backward or both (two chains side by side)",
+    )
+    p.add_argument("--workers", default=None, help="worker processes (default: the number of CPUs)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder of the result store and the CSV files")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_sweep)
+
+
+# -- sweep -------------------------------------------------------------------------------------------
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    speeds_kmh = parse_speed_range(args.speeds)
+    params = parameters_from_args(args)
+    choice = model_from_args(args)
+    bdef = BifurcationSettings()
+    transient = bdef.transient_periods
+    if args.transient_periods is not None:
+        transient = check_positive_int(args.transient_periods, "transient-periods")
+    bif = BifurcationSettings(
+        mode="settled" if args.settled else "fixed",
+        transient_periods=transient,
+        n_samples=check_positive_int(args.samples, "samples"),
+    )
+    lyap = None
+    if args.lyapunov is not None:
+        if args.lyapunov not in LYAPUNOV_METHODS:
+            raise UsageError(f"lyapunov: expected one of {', '.join(LYAPUNOV_METHODS)}, got {args.lyapunov!r}")
+        lyap = LyapunovSettings(
+            method=args.lyapunov,
+            transient_periods=transient,
+            n_periods=check_positive_int(args.lyapunov_periods, "lyapunov-periods"),
+        )
+    orbit = OrbitSettings() if args.orbits else None
+    if args.continuation not in CONTINUATIONS:
+        raise UsageError(f"continuation: expected one of {', '.join(CONTINUATIONS)}, got {args.continuation!r}")
+    workers = default_workers() if args.workers is None else check_positive_int(args.workers, "workers")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"out: {str(out)!r} exists and is not a folder")
+    if not out.parent.exists():
+        raise UsageError(f"out: folder {str(out.parent)!r} does not exist")
+    points, tasks = plan_speed_sweep(
+        [kmh_to_m_s(v) for v in speeds_kmh],
+        engine=choice.engine,
+        model=choice.model,
+        kinematics=choice.kinematics,
+        params=params,
+        bifurcation=bif,
+        lyapunov=lyap,
+        orbit=orbit,
+        continuation=args.continuation,
+    )
+    if lyap is not None and lyap.method == "tangent" and not isinstance(tasks[0].build_model(), TangentModel):
+        raise UsageError(
+            f"lyapunov: engine {choice.engine!r} has no exact tangent-linear flow; use benettin or floquet"
+        )
+    store = ResultStore(out)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CorruptEntryWarning)
+        report = run_tasks(tasks, store, workers=workers, progress=not args.no_progress)
+        n_rows = write_poincare_csv(out / "poincare.csv", points, store)
+        write_summary_csv(out / "summary.csv", points, store)
+    for w in caught:
+        if issubclass(w.category, CorruptEntryWarning):
+            print(f"warning: {w.message}", file=sys.stderr)
+    print(
+        f"sweep {choice.engine}/{choice.model}/{choice.kinematics} {speeds_kmh[0]:g}..{speeds_kmh[-1]:g} km/h "
+        f"({len(speeds_kmh)} speeds): {report.one_line()}; {n_rows} Poincare rows -> {out / 'poincare.csv'}, "
+        f"{out / 'summary.csv'}"
+    )
+    if report.interrupted:
+        print("interrupted: every finished point is stored; rerun the same command to resume", file=sys.stderr)
+        return 130
+    return 0 if not report.failures else 1
