@@ -160,7 +160,8 @@ def rhs(sy, t, y, speed, out):
     eta = np.empty(sy.offsets.shape[0])
     _track(sy.offsets, sy.depth, sy.wavelength, t, speed, eta)
     if sy.kinematics == PAPER:
-        _accel_paper(sy.minv, sy.gacc, sy.lin_row, sy.lin_col, sy.lin_k, sy.lin_c, sy.wheel_dof, sy.hertz_g, y, eta, out)
+        _accel_paper(sy.minv, sy.gacc, sy.lin_row, sy.lin_col, sy.lin_k, sy.lin_c, sy.wheel_dof, sy.hertz_g,
+                     y, eta, out)
     else:
         _accel_exact(sy.minv, sy.gacc, sy.el_dof, sy.el_par, sy.wheel_dof, sy.hertz_g, y, eta, out)
 
