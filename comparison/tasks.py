@@ -542,7 +542,9 @@ def run_lyapunov(task: Task, seed: np.ndarray | None) -> TaskOutput:
         return TaskOutput(lyapunov.mle_from_orbit(point.orbit), None)
     model = task.build_model()
     common = dict(
-        transient_periods=s.transient_periods, n_periods=s.n_periods, renorm_periods=s.renorm_periods,
+        transient_periods=s.transient_periods,
+        n_periods=s.n_periods,
+        renorm_periods=s.renorm_periods,
         n_blocks=s.n_blocks,
     )
     if s.method == "tangent":
