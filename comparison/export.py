@@ -51,6 +51,15 @@ SUMMARY_COLUMNS = (
 REPORT_SCALE = 1.0e3
 
 
+#: Decimals of speed_kmh in the CSVs: the km/h given by the user went through m/s
+#: (/3.6, *3.6), which is not exact in binary; 1e-9 km/h is far below any speed step.
+SPEED_KMH_DECIMALS = 9
+
+
+def speed_kmh_text(task: Task) -> str:
+    return repr(round(task.speed_kmh, SPEED_KMH_DECIMALS))
+
+
 def unit_of(state: str) -> str:
     return "mrad" if state.endswith("pitch") else "mm"
 
@@ -81,7 +90,7 @@ def write_poincare_csv(path: str | Path, points: Sequence[SweepPoint], store: Re
                 for n in range(rel.shape[0]):
                     writer.writerow(
                         [
-                            repr(task.speed_kmh),
+                            speed_kmh_text(task),
                             task.engine,
                             task.model,
                             task.kinematics,
@@ -105,7 +114,7 @@ def summary_row(point: SweepPoint, store: ResultStore) -> dict[str, str]:
     task = point.bifurcation
     row = {c: "" for c in SUMMARY_COLUMNS}
     row.update(
-        speed_kmh=repr(task.speed_kmh),
+        speed_kmh=speed_kmh_text(task),
         engine=task.engine,
         model=task.model,
         kinematics=task.kinematics,

@@ -150,3 +150,30 @@ def test_sigkilled_sweep_resumes_to_the_same_points_as_an_uninterrupted_one(tmp_
 def test_workers_must_be_positive(tmp_path, workers):
     with pytest.raises(ValueError, match="workers"):
         run_tasks(_chain(LogisticSettings()), ResultStore(tmp_path), workers=workers, progress=False)
+
+
+def test_plan_speed_sweep_builds_chains_and_shares_unseeded_tasks():
+    from comparison.sweep import plan_speed_sweep
+    from comparison.tasks import BifurcationSettings, LyapunovSettings, OrbitSettings
+
+    speeds = [20.0, 25.0, 30.0]
+    kw = dict(engine="reference", model="quarter", kinematics="paper", params=PARAMS, bifurcation=BifurcationSettings())
+    points, tasks = plan_speed_sweep(
+        speeds, lyapunov=LyapunovSettings(), orbit=OrbitSettings(), continuation="both", **kw
+    )
+    assert [(p.direction, p.bifurcation.speed_m_s) for p in points] == [
+        ("forward", 20.0), ("forward", 25.0), ("forward", 30.0),
+        ("backward", 30.0), ("backward", 25.0), ("backward", 20.0),
+    ]  # fmt: skip
+    fwd, back = points[:3], points[3:]
+    assert fwd[1].bifurcation.seed_from == fwd[0].bifurcation.key and fwd[1].orbit.seed_from == fwd[0].orbit.key
+    assert back[1].bifurcation.seed_from == back[0].bifurcation.key
+    # Lyapunov tasks are unseeded and shared by both chains; chain heads are unseeded tasks too
+    assert fwd[0].lyapunov is back[2].lyapunov and fwd[0].lyapunov.seed_from is None
+    # 2 chains x 3 speeds x (bifurcation + orbit) + 3 Lyapunov tasks, all keys distinct
+    assert len(tasks) == len({t.key for t in tasks}) == 2 * 3 * 2 + 3
+    off_points, off_tasks = plan_speed_sweep(speeds, continuation="off", **kw)
+    assert all(p.direction == "none" and p.bifurcation.seed_from is None for p in off_points)
+    assert len(off_tasks) == 3
+    with pytest.raises(ValueError, match="continuation"):
+        plan_speed_sweep(speeds, continuation="sideways", **kw)
