@@ -85,7 +85,8 @@ def study(
 
 
 def main() -> None:
-    print(f"{'preset':>12} {'overrides':>31} {'km/h':>6} {'max_step':>9} {'q err/range':>12} {'F err/load':>11} {'min F [N]':>10}")
+    print(f"{'preset':>12} {'overrides':>31} {'km/h':>6} {'max_step':>9} "
+          f"{'q err/range':>12} {'F err/load':>11} {'min F [N]':>10}")
     for r in study():
         print(
             f"{r.preset:>12} {r.overrides:>31} {r.speed_kmh:6.0f} {r.max_step_s:9.1e} {r.displacement_error:12.3e} "

@@ -333,6 +333,10 @@ class ReferenceModel:
             n_done += 1
         y = y0.copy()
         status, message = Status.SUCCESS, ""
+        if kernels.is_blowup(y0):
+            n_done = 0
+            status, message = Status.BLOWUP, f"initial state is non-finite or beyond {BLOWUP_BOUND:g}"
+            breaks = [t0]
         for a, b in zip(breaks[:-1], breaks[1:], strict=True):
             if b <= a:
                 continue
