@@ -11,9 +11,35 @@ Outputs off the grid are reached by a partial step from the last grid point.
 ``solver.atol``, restarted at every wheel's entry into the irregularity
 (where ``eta''`` jumps), for verification.
 
-Accuracy of the default ``max_step_s = 1e-4`` s (measured against DOP853 at
-``rtol = 1e-12``, ``atol = 1e-14``; ``benchmarks/reference_convergence.py``):
-see :data:`DEFAULT_STEP_ACCURACY`.
+Accuracy of the default ``max_step_s = 1e-4`` s, measured against DOP853 at
+``rtol = 1e-12``, ``atol = 1e-14`` over 20 forcing periods from static
+equilibrium, quarter model (``python -m reference_ode.convergence``)::
+
+    case                                   max_step  q error / q range  F error / wheel load
+    paper, 100 km/h (contact closed)       4e-4      3.8e-6             8.7e-5
+                                           2e-4      2.2e-7             5.2e-6
+                                           1e-4      1.4e-8             3.2e-7
+                                           5e-5      9.0e-10            2.1e-8
+    empty-wagon, 250 km/h (contact kept)   1e-4      1.2e-8             3.2e-6
+    empty-wagon, 250 km/h, a = 50 mm       4e-4      2.0e-2             1.3e+1
+      (wheels leave the rail ~8 % of       2e-4      1.1e-3             1.6e+0
+       the time; impacts on re-contact)    1e-4      4.1e-5             6.2e-2
+                                           5e-5      7.9e-6             1.4e-2
+
+With contact closed RK4 converges at order 4 (error ratio 16 per halving) and
+1e-4 s gives displacements to ~1e-8 of their range. With contact loss the
+order drops (Hertz ``delta^(3/2)`` is not smooth at ``delta = 0`` and the step
+is not aligned with lift-off) and 1e-4 s gives displacements to ~4e-5 of their
+range and re-contact force peaks to ~6 % of the static wheel load: use a
+smaller step (or ``method="dop853"``) where impact forces matter. The
+empty-wagon preset with the printed 11.2 mm irregularity keeps contact at
+150-300 km/h (minimum wheel force 18-26 kN of 55 kN over 200 periods).
+
+Cost (compiled, one core shared with other jobs, CPU time; 2026-12):
+quarter/paper 280 ns per step (100 periods at 100 km/h: 0.11 s; 200 periods:
+0.55 s at 40 km/h, 0.22 s at 100 km/h, 0.07 s at 300 km/h), quarter/exact
+500 ns, half/paper 520 ns, half/exact 760 ns; ``flow_tangent`` with a full
+12-column ``Q`` about 5 us per step (quarter).
 """
 
 from __future__ import annotations
@@ -50,12 +76,6 @@ from wagon.track import forcing_period_s, wheel_offsets_m
 #: the Newton iteration itself aims at rounding level.
 STATIC_TOL = 1.0e-9
 _NEWTON_TARGET = 1.0e-13
-
-#: Measured accuracy of RK4 at max_step_s = 1e-4 s (filled from the convergence study,
-#: see the module docstring): a sentence for reports.
-DEFAULT_STEP_ACCURACY = (
-    "RK4 at max_step 1e-4 s vs DOP853 (rtol 1e-12): see benchmarks/reference_convergence.py"
-)
 
 _METHODS = ("rk4", "dop853")
 
