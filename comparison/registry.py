@@ -8,7 +8,8 @@ wagon, say) is one line.
 from __future__ import annotations
 
 import importlib
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from wagon.model import Model, SolverSettings
 from wagon.parameters import WagonParameters
