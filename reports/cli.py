@@ -170,7 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", default="100", help="train speed [km/h] (default 100)")
     p.add_argument("--duration", default="60", help="simulated time [s] (default 60)")
     p.add_argument("--dt-out", default="0.001", help="output interval [s] (default 0.001)")
-    p.add_argument("--out", default="wagon-simulate.csv", metavar="FILE.csv", help="CSV file to write (default wagon-simulate.csv)")
+    p.add_argument(
+        "--out", default="wagon-simulate.csv", metavar="FILE.csv", help="CSV file to write (default wagon-simulate.csv)"
+    )
     p.set_defaults(func=_cmd_simulate)
 
     for name in SUBCOMMAND_MODULES:

@@ -33,8 +33,15 @@ def preset_parent() -> argparse.ArgumentParser:
     """``--preset`` / ``--params`` / ``--set``: accepted by every subcommand the same way."""
     p = argparse.ArgumentParser(add_help=False)
     g = p.add_argument_group("parameters")
-    g.add_argument("--preset", default=None, help="shipped preset name (default: paper); see `wagon-study params --list`")
-    g.add_argument("--params", default=None, metavar="FILE.toml", help="parameter file in the preset schema (may `extends` a preset)")
+    g.add_argument(
+        "--preset", default=None, help="shipped preset name (default: paper); see `wagon-study params --list`"
+    )
+    g.add_argument(
+        "--params",
+        default=None,
+        metavar="FILE.toml",
+        help="parameter file in the preset schema (may `extends` a preset)",
+    )
     g.add_argument(
         "--set",
         dest="overrides",

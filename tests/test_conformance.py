@@ -59,8 +59,12 @@ def test_rule_4_simulate_hits_t_eval_and_is_pure(case):
 
 
 def test_rule_4_flat_track_keeps_static_state(case):
-    flat = build_model(case.engine, load_preset("paper").replace({"track.irregularity_depth_m": 0.0}), case.model,
-                       kinematics=case.kinematics)
+    flat = build_model(
+        case.engine,
+        load_preset("paper").replace({"track.irregularity_depth_m": 0.0}),
+        case.model,
+        kinematics=case.kinematics,
+    )
     y0 = flat.static_equilibrium().state()
     traj = flat.simulate(y0, np.array([0.0, 0.5]), SPEED)
     # static residual 1e-9 of the weights over 0.5 s gives drifts far below 1 nm

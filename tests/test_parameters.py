@@ -134,7 +134,9 @@ def test_toml_round_trip_is_exact(tmp_path):
 
 
 def test_overrides_parse_toml_values_and_bare_words():
-    p = resolve_parameters("paper", None, ("geometry.lever_arms=full", "track.wheelset_delay=false", "carbody.mass_kg=1e4"))
+    p = resolve_parameters(
+        "paper", None, ("geometry.lever_arms=full", "track.wheelset_delay=false", "carbody.mass_kg=1e4")
+    )
     assert p.geometry.lever_arms == "full" and p.track.wheelset_delay is False and p.carbody.mass_kg == 1e4
 
 

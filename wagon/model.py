@@ -217,7 +217,7 @@ class LinearModes:
     shapes: np.ndarray
 
     @classmethod
-    def from_state_eigen(cls, eigenvalues: np.ndarray, eigenvectors: np.ndarray, n_dof: int) -> "LinearModes":
+    def from_state_eigen(cls, eigenvalues: np.ndarray, eigenvectors: np.ndarray, n_dof: int) -> LinearModes:
         """Build from the ``2 n_dof`` eigenpairs of the first-order system matrix.
 
         Keeps one eigenvalue per complex pair (Im > 0); for an overdamped
@@ -299,9 +299,7 @@ class Model(Protocol):
 
     def linear_modes(self) -> LinearModes: ...
 
-    def simulate(
-        self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float, t0: float = 0.0
-    ) -> Trajectory: ...
+    def simulate(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float, t0: float = 0.0) -> Trajectory: ...
 
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult: ...
 
@@ -348,4 +346,3 @@ def kmh_to_m_s(speed_kmh: float) -> float:
 
 def m_s_to_kmh(speed_m_s: float) -> float:
     return float(speed_m_s) * KMH_PER_M_S
-

@@ -30,10 +30,11 @@ import dataclasses
 import difflib
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal, Mapping
+from typing import Any, Literal
 
 LeverArms = Literal["half", "full"]
 
@@ -137,11 +138,9 @@ class Geometry:
             "bogie_centre_distance_m",
             _positive(f"{section}.bogie_centre_distance_m", self.bogie_centre_distance_m, "m"),
         )
-        object.__setattr__(
-            self, "axle_distance_m", _positive(f"{section}.axle_distance_m", self.axle_distance_m, "m")
-        )
+        object.__setattr__(self, "axle_distance_m", _positive(f"{section}.axle_distance_m", self.axle_distance_m, "m"))
         if self.lever_arms not in ("half", "full"):
-            raise ParameterError(f"{section}.lever_arms: expected \"half\" or \"full\", got {self.lever_arms!r}")
+            raise ParameterError(f'{section}.lever_arms: expected "half" or "full", got {self.lever_arms!r}')
 
 
 @dataclass(frozen=True)
@@ -268,7 +267,7 @@ class WagonParameters:
                 lines.append(f"{key} = {_toml_value(value)}")
         return "\n".join(lines) + "\n"
 
-    def replace(self, overrides: Mapping[str, Any]) -> "WagonParameters":
+    def replace(self, overrides: Mapping[str, Any]) -> WagonParameters:
         """A validated copy with ``{"section.key": value}`` overrides applied."""
         data = self.to_dict()
         for dotted, value in overrides.items():
