@@ -1,0 +1,480 @@
+"""The six workloads of issue 6, each returning its table rows.
+
+Every ratio is measured side by side in the same process run (baseline and
+ours one after the other, same machine state). Sizes come from a
+:class:`Scale`: :data:`FULL` (the issue's workloads) or :data:`SMOKE` (a few
+seconds, to check that the script runs; its times mean nothing).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.core import Row, Target, ratio_or_none
+
+#: The paper's quarter-model bifurcation diagram took 16,247 s (Yang, Wang & Zhao 2022,
+#: Section 3); a different code and machine: quoted as context only.
+PAPER_DIAGRAM_S = 16_247.0
+
+#: Targets of issue 6.
+TARGET_BRUTE_SPEEDUP = 100.0
+TARGET_DIAGRAM_S = 60.0
+TARGET_SHOOT_REF_S = 0.2
+TARGET_SHOOT_EXUDYN_S = 5.0
+TARGET_FLOOR_RATIO = 1.3
+TARGET_PARALLEL_SPEEDUP = 1.7
+TARGET_RERENDER_S = 10.0
+
+#: Baseline tolerances of issue 6 (DOP853, rtol 1e-8) and of the accuracy truth (rtol 1e-12).
+BASELINE_RTOL = 1.0e-8
+#: 1e-10 m is 1e-7 of the ~1 mm motions, so rtol governs the baseline's error.
+BASELINE_ATOL = 1.0e-10
+TRUTH_RTOL = 1.0e-12
+#: 1e-14 m: far below any difference compared here (1e-12 m and up).
+TRUTH_ATOL = 1.0e-14
+
+
+@dataclass(frozen=True)
+class Scale:
+    """Sizes of the workloads.
+
+    Attributes
+    ----------
+    name : {"full", "smoke"}
+    diagram_speeds_kmh : tuple of float
+        Speeds of the brute-force diagram (workload 1) and the shooting sweep (workload 2, reference).
+    transient_periods, sampled_periods : int
+        Brute force: periods discarded, then stroboscopic samples (the paper: 100 + 100).
+    baseline_speeds_kmh : tuple of float
+        Speeds at which the scipy baseline and the accuracy truth run.
+    baseline_periods : int
+        Periods the baseline is timed over (its cost is extrapolated to the full run).
+    exudyn_shoot_chains_kmh : tuple of tuple of float
+        Short continuation chains of consecutive speeds on which Exudyn's shooting is timed.
+    contact_steps : int
+        RK44 steps timed for each Exudyn contact function (the Python one: a tenth).
+    lyapunov_periods_reference, lyapunov_periods_tangent, lyapunov_periods_exudyn : int
+        Periods timed per Lyapunov method (scaled to 1000).
+    parallel_speeds : int
+        Speeds of the 1- vs 2-worker sweep (workload 5).
+    report : bool
+        Run workload 6 (``wagon-study report``).
+    """
+
+    name: str
+    diagram_speeds_kmh: tuple[float, ...]
+    transient_periods: int
+    sampled_periods: int
+    baseline_speeds_kmh: tuple[float, ...]
+    baseline_periods: int
+    exudyn_shoot_chains_kmh: tuple[tuple[float, ...], ...]
+    contact_steps: int
+    lyapunov_periods_reference: int
+    lyapunov_periods_tangent: int
+    lyapunov_periods_exudyn: int
+    parallel_speeds: int
+    report: bool
+
+
+#: 261 speeds 40, 41, ..., 300 km/h (the paper's diagram).
+PAPER_SPEEDS_KMH = tuple(float(v) for v in np.linspace(40.0, 300.0, 261))
+
+FULL = Scale(
+    name="full",
+    diagram_speeds_kmh=PAPER_SPEEDS_KMH,
+    transient_periods=100,
+    sampled_periods=100,
+    baseline_speeds_kmh=(40.0, 170.0, 300.0),
+    baseline_periods=10,
+    exudyn_shoot_chains_kmh=((40.0, 41.0), (170.0, 171.0), (299.0, 300.0)),
+    contact_steps=20_000,
+    lyapunov_periods_reference=50,
+    lyapunov_periods_tangent=20,
+    lyapunov_periods_exudyn=5,
+    parallel_speeds=80,
+    report=True,
+)
+
+SMOKE = Scale(
+    name="smoke",
+    diagram_speeds_kmh=(150.0, 200.0, 250.0, 300.0),
+    transient_periods=5,
+    sampled_periods=5,
+    baseline_speeds_kmh=(300.0,),
+    baseline_periods=1,
+    exudyn_shoot_chains_kmh=((300.0,),),
+    contact_steps=500,
+    lyapunov_periods_reference=2,
+    lyapunov_periods_tangent=1,
+    lyapunov_periods_exudyn=1,
+    parallel_speeds=4,
+    report=False,
+)
+
+SCALES = {"full": FULL, "smoke": SMOKE}
+
+
+def _params():
+    from wagon.parameters import load_preset
+
+    return load_preset("paper")
+
+
+def _reference(solver=None):
+    from comparison.registry import build_model
+
+    return build_model("reference", _params(), "quarter", kinematics="paper", solver=solver)
+
+
+def _warm_reference() -> None:
+    """Compile (or load from numba's cache) every reference kernel the workloads call, untimed."""
+    m = _reference()
+    y0 = m.static_equilibrium().state()
+    v = 300.0 / 3.6
+    m.flow(y0[None, :], 0.0, 0.01, v)
+    m.simulate(y0, np.array([0.0, 0.01]), v)
+    m.flow_tangent(y0, 0.0, 0.01, v, np.eye(y0.size))
+
+
+def _bifurcation_settings(scale: Scale):
+    from comparison.tasks import BifurcationSettings
+
+    # The paper's workload: stroboscopic samples only (1 sample per period), no contact re-run,
+    # so ours computes what the baseline computes.
+    return BifurcationSettings(
+        mode="fixed",
+        transient_periods=scale.transient_periods,
+        n_samples=scale.sampled_periods,
+        samples_per_period=1,
+        contact=False,
+    )
+
+
+def _sweep_wall_s(speeds_kmh: tuple[float, ...], scale: Scale, workers: int) -> tuple[float, int, int]:
+    """Wall time [s] of the brute-force sweep over ``speeds_kmh`` into an empty store; (wall, n_ok, n_tasks)."""
+    from comparison.store import ResultStore
+    from comparison.sweep import plan_speed_sweep, run_tasks
+
+    _, tasks = plan_speed_sweep(
+        [v / 3.6 for v in speeds_kmh], engine="reference", model="quarter", kinematics="paper",
+        params=_params(), bifurcation=_bifurcation_settings(scale), continuation="off",
+    )
+    with tempfile.TemporaryDirectory(prefix="wagon-bench-") as tmp:
+        t0 = time.perf_counter()
+        report = run_tasks(tasks, ResultStore(tmp), workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+    n_ok = report.n_computed - report.n_failed - report.n_errors
+    return wall, n_ok, len(tasks)
+
+
+def _rel_error(q: np.ndarray, q_true: np.ndarray, q_static: np.ndarray) -> float:
+    """``max |q - q_true| / max |q_true - q_static|`` over samples and coordinates (displacements)."""
+    return float(np.max(np.abs(q - q_true)) / np.max(np.abs(q_true - q_static)))
+
+
+# -- workload 1 --------------------------------------------------------------------------------------
+
+
+def workload_brute_force(scale: Scale) -> list[Row]:
+    """Reference brute force vs scipy DOP853 on a plain-Python RHS; the whole diagram on 2 workers."""
+    from benchmarks.baseline import baseline_samples
+    from comparison.bifurcation import brute_force
+    from wagon.model import SolverSettings
+
+    _warm_reference()
+    params = _params()
+    ours_model = _reference()
+    truth_model = _reference(SolverSettings(method="dop853", rtol=TRUTH_RTOL, atol=TRUTH_ATOL))
+    eq = ours_model.static_equilibrium()
+    y0, q_static = eq.state(), eq.q
+    total_periods = scale.transient_periods + scale.sampled_periods
+    n = ours_model.n_dof
+    base_s, ours_s, err_base, err_ours, calls, ns_step, us_call = [], [], [], [], [], [], []
+    for kmh in scale.baseline_speeds_kmh:
+        v = kmh / 3.6
+        T = params.track.irregularity_wavelength_m / v
+        t0 = time.perf_counter()
+        res = brute_force(ours_model, v, transient_periods=scale.transient_periods,
+                          n_samples=scale.sampled_periods, samples_per_period=1)
+        ours_s.append(time.perf_counter() - t0)
+        # profile: wall per RK4 step of ours (statics and sampling included, so an upper bound)
+        ns_step.append(ours_s[-1] / (total_periods * T / ours_model.step_size(v)) * 1e9)
+        if not res.status.ok:
+            raise RuntimeError(f"reference brute force failed at {kmh:g} km/h: {res.message}")
+        # Baseline and accuracy on the first `baseline_periods` Poincare sections from static equilibrium.
+        ts = T * np.arange(1, scale.baseline_periods + 1)
+        t0 = time.perf_counter()
+        yb, n_calls, ok = baseline_samples(params, "quarter", v, y0, ts, rtol=BASELINE_RTOL, atol=BASELINE_ATOL)
+        wall_b = time.perf_counter() - t0
+        base_s.append(wall_b * total_periods / scale.baseline_periods)
+        us_call.append(wall_b / n_calls * 1e6)
+        calls.append(n_calls / scale.baseline_periods)
+        truth = truth_model.simulate(y0, ts, v)
+        ours = ours_model.simulate(y0, ts, v)
+        if not (ok and truth.status.ok and ours.status.ok):
+            raise RuntimeError(f"accuracy runs failed at {kmh:g} km/h")
+        err_base.append(_rel_error(yb[:, :n], truth.y[:, :n], q_static))
+        err_ours.append(_rel_error(ours.y[:, :n], truth.y[:, :n], q_static))
+    base_mean, ours_mean = float(np.mean(base_s)), float(np.mean(ours_s))
+    speedup = ratio_or_none(base_mean, ours_mean)
+    e_b, e_o = max(err_base), max(err_ours)
+    accurate = e_o <= e_b
+    speeds = ", ".join(f"{v:g}" for v in scale.baseline_speeds_kmh)
+    notes_a = (
+        f"Speeds {speeds} km/h; {total_periods} periods each from static equilibrium ({scale.transient_periods} "
+        f"discarded, {scale.sampled_periods} stroboscopic samples). Ours measured over the whole run; the baseline "
+        f"timed over the first {scale.baseline_periods} periods and extrapolated linearly to {total_periods} "
+        f"({np.mean(calls):.0f} RHS calls per period). Accuracy: displacements at the first "
+        f"{scale.baseline_periods} Poincare sections vs DOP853 rtol {TRUTH_RTOL:g} (reference engine, compiled RHS, "
+        f"restarted at wheel entries), max error / max motion: ours {e_o:.2g}, baseline {e_b:.2g} "
+        f"({'ours equal or better' if accurate else 'ours LESS accurate than the baseline'}). Per speed: "
+        + "; ".join(f"{v:g} km/h base {b:.3g} s ours {o:.3g} s ({b / o:.0f}x)"
+                    for v, b, o in zip(scale.baseline_speeds_kmh, base_s, ours_s, strict=True))
+        + f". Profile: ours {np.mean(ns_step):.0f} ns per RK4 step (4 compiled RHS evaluations, fixed "
+        f"h <= 1e-4 s); the baseline {np.mean(us_call):.1f} us per plain-Python RHS call (solve_ivp overhead "
+        "included). Met requires the speed-up AND ours at least as accurate."
+    )
+    row_a = Row(
+        workload="1a brute force per speed", unit="s/speed",
+        baseline=base_mean, baseline_label=f"scipy DOP853 rtol {BASELINE_RTOL:g}, plain-Python RHS (extrapolated)",
+        ours=ours_mean, ours_label="reference_ode compiled RK4, h <= 1e-4 s",
+        ratio=speedup, ratio_meaning="baseline / ours (speed-up)",
+        target=Target("ratio", ">=", TARGET_BRUTE_SPEEDUP, f">= {TARGET_BRUTE_SPEEDUP:g}x, equal accuracy"),
+        notes=notes_a, condition_met=accurate,
+    )
+    wall, n_ok, n_tasks = _sweep_wall_s(scale.diagram_speeds_kmh, scale, workers=2)
+    row_b = Row(
+        workload=f"1b whole diagram, {n_tasks} speeds", unit="s",
+        baseline=PAPER_DIAGRAM_S, baseline_label="the paper's reported time (other code and machine: context only)",
+        ours=wall, ours_label="comparison.sweep.run_tasks, 2 spawn workers, empty store",
+        ratio=ratio_or_none(PAPER_DIAGRAM_S, wall), ratio_meaning="paper / ours (context, not like for like)",
+        target=Target("ours", "<=", TARGET_DIAGRAM_S, f"<= {TARGET_DIAGRAM_S:g} s"),
+        notes=f"{n_ok}/{n_tasks} speeds ok; wall time includes starting the workers and writing every result.",
+    )
+    return [row_a, row_b]
+
+
+# -- workload 2 --------------------------------------------------------------------------------------
+
+
+def workload_shooting(scale: Scale) -> list[Row]:
+    """Settled diagram by shooting with Floquet multipliers: reference (all speeds) and Exudyn (subset)."""
+    from comparison.orbits import continue_orbits
+    from comparison.registry import build_model
+
+    _warm_reference()
+    speeds = np.array(scale.diagram_speeds_kmh) / 3.6
+    t0 = time.perf_counter()
+    cont = continue_orbits(_reference(), speeds, locate=False)
+    ref_wall = time.perf_counter() - t0
+    ref_per = ref_wall / speeds.size
+    n_conv = sum(o.converged for o in cont.orbits)
+    rows = [
+        Row(
+            workload="2a shooting, reference", unit="s/speed", baseline=None, baseline_label="",
+            ours=ref_per, ours_label="continue_orbits, tangent monodromy (exact Floquet multipliers)",
+            ratio=None, ratio_meaning="",
+            target=Target("ours", "<=", TARGET_SHOOT_REF_S, f"<= {TARGET_SHOOT_REF_S:g} s"),
+            notes=f"All {speeds.size} speeds in one natural continuation (first seeded by 20 periods from static), "
+                  f"{ref_wall:.1f} s in all; {n_conv}/{speeds.size} converged; bifurcation location off.",
+        )
+    ]
+    exu = build_model("exudyn", _params(), "quarter")
+    exu.static_equilibrium()  # imports and first system build, untimed
+    t0 = time.perf_counter()
+    n_exu, n_exu_conv = 0, 0
+    for chain in scale.exudyn_shoot_chains_kmh:
+        c = continue_orbits(exu, np.array(chain) / 3.6, locate=False)
+        n_exu += len(chain)
+        n_exu_conv += sum(o.converged for o in c.orbits)
+    exu_per = (time.perf_counter() - t0) / n_exu
+    chains = "; ".join(", ".join(f"{v:g}" for v in ch) for ch in scale.exudyn_shoot_chains_kmh)
+    rows.append(
+        Row(
+            workload="2b shooting, Exudyn", unit="s/speed", baseline=None, baseline_label="",
+            ours=exu_per, ours_label="continue_orbits, central-difference monodromy over 25 copies, RK44",
+            ratio=None, ratio_meaning="",
+            target=Target("ours", "<=", TARGET_SHOOT_EXUDYN_S, f"<= {TARGET_SHOOT_EXUDYN_S:g} s"),
+            notes=f"Measured on a subset and extrapolated per speed: chains [{chains}] km/h, each seeded by 20 "
+                  f"periods from static (counted); {n_exu_conv}/{n_exu} converged. The subset weights low speeds "
+                  "(more steps per period) more than the uniform 40-300 km/h grid, so the estimate is pessimistic. "
+                  f"Estimated 261-speed diagram: {exu_per * 261:.0f} s.",
+        )
+    )
+    return rows
+
+
+# -- workload 3 --------------------------------------------------------------------------------------
+
+
+def workload_contact_floor(scale: Scale) -> list[Row]:
+    """Exudyn per simulated second: symbolic Hertz and Python user function vs the built-in linear spring."""
+    from mbs_models.measure import SPEED_M_S, step_cost_us
+
+    T = _params().track.irregularity_wavelength_m / SPEED_M_S
+    steps_per_s = math.ceil(T / 1e-4) / T  # measure.py's grid: h = T / ceil(T / 1e-4)
+    repeats = 3 if scale.name == "full" else 1
+    linear = step_cost_us("quarter", "linear", scale.contact_steps, repeats) * 1e-6 * steps_per_s
+    symbolic = step_cost_us("quarter", "symbolic", scale.contact_steps, repeats) * 1e-6 * steps_per_s
+    python = step_cost_us("quarter", "python", max(1, scale.contact_steps // 10), repeats) * 1e-6 * steps_per_s
+    how = (f"mbs_models.measure.step_cost_us: one Exudyn RK44 solve of {scale.contact_steps} steps of ~1e-4 s "
+           f"(Python function: {max(1, scale.contact_steps // 10)}) at 100 km/h, best of {repeats}, scaled to 1 s "
+           "of simulated time.")
+    return [
+        Row(
+            workload="3a Exudyn symbolic Hertz vs linear floor", unit="s/sim-s",
+            baseline=linear, baseline_label="built-in linear spring contact (no user function)",
+            ours=symbolic, ours_label="symbolic Hertz user function", ratio=ratio_or_none(symbolic, linear),
+            ratio_meaning="ours / floor (cost ratio)",
+            target=Target("ratio", "<=", TARGET_FLOOR_RATIO, f"<= {TARGET_FLOOR_RATIO:g}"), notes=how,
+        ),
+        Row(
+            workload="3b Exudyn Python user function vs floor", unit="s/sim-s",
+            baseline=linear, baseline_label="built-in linear spring contact",
+            ours=python, ours_label="Hertz law as a Python user function", ratio=ratio_or_none(python, linear),
+            ratio_meaning="ours / floor (cost ratio)", target=None, notes="For the record. " + how,
+        ),
+    ]
+
+
+# -- workload 4 --------------------------------------------------------------------------------------
+
+
+def workload_lyapunov(scale: Scale) -> list[Row]:
+    """Cost per 1000 periods at 100 km/h: Benettin on both engines, tangent QR on the reference."""
+    from comparison.lyapunov import lyapunov_spectrum_tangent, mle_benettin
+    from comparison.registry import build_model
+
+    _warm_reference()
+    v = 100.0 / 3.6
+    ref = _reference()
+    exu = build_model("exudyn", _params(), "quarter")
+    y_ref = ref.static_equilibrium().state()
+    y_exu = exu.static_equilibrium().state()
+
+    def per_1000(fn, model, y0, n_periods: int) -> tuple[float, str]:
+        t0 = time.perf_counter()
+        res = fn(model, v, y0, t0=0.0, transient_periods=0, n_periods=n_periods, n_blocks=1)
+        wall = time.perf_counter() - t0
+        return wall * 1000.0 / n_periods, res.status.value
+
+    rows = []
+    for label, fn, model, y0, n_p, how in (
+        ("4a Lyapunov Benettin, reference", mle_benettin, ref, y_ref, scale.lyapunov_periods_reference,
+         "two trajectories, renormalised every period"),
+        ("4b Lyapunov Benettin, Exudyn", mle_benettin, exu, y_exu, scale.lyapunov_periods_exudyn,
+         "two trajectories (two copies in one Exudyn system), renormalised every period"),
+        ("4c Lyapunov tangent QR, reference", lyapunov_spectrum_tangent, ref, y_ref, scale.lyapunov_periods_tangent,
+         "full 12-exponent spectrum, exact Jacobian, QR every period"),
+    ):
+        cost, status = per_1000(fn, model, y0, n_p)
+        rows.append(
+            Row(
+                workload=label, unit="s/1000 periods", baseline=None, baseline_label="", ours=cost,
+                ours_label=how, ratio=None, ratio_meaning="", target=None,
+                notes=f"Measured over {n_p} periods at 100 km/h (no transient, status {status}) and scaled "
+                      "linearly to 1000 periods.",
+            )
+        )
+    return rows
+
+
+# -- workload 5 --------------------------------------------------------------------------------------
+
+
+def workload_parallel(scale: Scale) -> list[Row]:
+    """The same brute-force sweep on 1 and on 2 worker processes (numba cache warmed first)."""
+    _warm_reference()
+    speeds = tuple(float(v) for v in np.linspace(40.0, 300.0, scale.parallel_speeds))
+    one, ok1, n = _sweep_wall_s(speeds, scale, workers=1)
+    two, ok2, _ = _sweep_wall_s(speeds, scale, workers=2)
+    return [
+        Row(
+            workload=f"5 parallel sweep, {n} speeds", unit="s", baseline=one, baseline_label="1 worker (in process)",
+            ours=two, ours_label="2 spawn workers", ratio=ratio_or_none(one, two),
+            ratio_meaning="1-worker / 2-worker wall (speed-up)",
+            target=Target("ratio", ">=", TARGET_PARALLEL_SPEEDUP, f">= {TARGET_PARALLEL_SPEEDUP:g}x"),
+            notes=f"Brute force {scale.transient_periods}+{scale.sampled_periods} periods per speed, 40-300 km/h, "
+                  f"empty store each time; ok {ok1}/{n} and {ok2}/{n}. The 2-worker time includes spawning the "
+                  "workers (import + numba cache load in each). On a machine shared with other jobs the second "
+                  "core is not fully ours.",
+        )
+    ]
+
+
+# -- workload 6 --------------------------------------------------------------------------------------
+
+
+def report_available() -> bool:
+    return importlib.util.find_spec("reports.cli_report") is not None
+
+
+def _report_store_option() -> str | None:
+    """The option of ``wagon-study report`` that names the result store, read from its help."""
+    out = subprocess.run([sys.executable, "-m", "reports.cli", "report", "--help"], capture_output=True, text=True,
+                         check=False)
+    for option in ("--store", "--results", "--store-dir"):
+        if option in out.stdout:
+            return option
+    return None
+
+
+def _time_report(extra: list[str], cwd: Path) -> tuple[float | None, str]:
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "reports.cli", "report", *extra], cwd=cwd, capture_output=True,
+                          text=True, check=False)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        return None, f"exit {proc.returncode}: {proc.stderr.strip().splitlines()[-1:] or ''}"
+    return wall, ""
+
+
+def workload_report(scale: Scale) -> list[Row]:
+    """Wall time of ``wagon-study report`` (default and ``--quick``) from an empty and from a full store."""
+    rerender = Target("ours", "<=", TARGET_RERENDER_S, f"<= {TARGET_RERENDER_S:g} s")
+    names = [("6a report --quick, empty store", None), ("6b report --quick, rerender", rerender),
+             ("6c report, empty store", None), ("6d report, rerender", rerender)]
+    if not scale.report or not report_available():
+        why = ("not run at this scale" if not scale.report
+               else "not available: reports.cli_report (wagon-study report) does not exist in this checkout")
+        return [Row(workload=w, unit="s", baseline=None, baseline_label="", ours=None, ours_label="wagon-study report",
+                    ratio=None, ratio_meaning="", target=t, notes=why) for w, t in names]
+    option = _report_store_option()
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="wagon-bench-report-") as tmp:
+        for quick in (True, False):
+            flag = ["--quick"] if quick else []
+            store = Path(tmp) / ("quick" if quick else "default")
+            extra = flag + ([option, str(store)] if option else [])
+            cwd = Path(tmp) / ("cwd-quick" if quick else "cwd-default")
+            cwd.mkdir()
+            first, err1 = _time_report(extra, cwd)
+            second, err2 = _time_report(extra, cwd)
+            where = f"store {option} <tmp>" if option else "its default store under a fresh working directory"
+            for (w, t), value, err, kind in zip(
+                names[0:2] if quick else names[2:4], (first, second), (err1, err2), ("empty", "full"), strict=True
+            ):
+                rows.append(Row(workload=w, unit="s", baseline=None, baseline_label="", ours=value,
+                                ours_label=f"wagon-study report{' --quick' if quick else ''} ({kind} store)",
+                                ratio=None, ratio_meaning="", target=t,
+                                notes=f"Subprocess wall time, {where}. {err}".strip()))
+    return rows
+
+
+WORKLOADS = {
+    1: ("reference brute-force bifurcation vs scipy", workload_brute_force),
+    2: ("settled diagram by shooting", workload_shooting),
+    3: ("Exudyn contact cost vs its linear floor", workload_contact_floor),
+    4: ("Lyapunov exponent cost", workload_lyapunov),
+    5: ("parallel scaling", workload_parallel),
+    6: ("wagon-study report", workload_report),
+}
