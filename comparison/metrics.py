@@ -1,0 +1,575 @@
+"""Engine-vs-reference metrics with stated tolerances and verdicts, and the paper's claims against the study.
+
+Every metric compares a variant under test with a baseline (see
+:data:`comparison.study.COMPARISONS`):
+
+* **engine** -- ``exudyn/exact`` against ``reference/exact``: the same wagon, the
+  same equations, two implementations. Differences should be at the level of
+  the integrators (both run RK4 with the same step dividing ``T``).
+* **modelling** -- ``reference/exact`` against ``reference/paper``: the effect of
+  the paper's small-angle kinematics (DESIGN.md 1.5), O(theta^2) with a static
+  car-body pitch of about 0.011 rad.
+
+Each :class:`Metric` states its value, its tolerance, its unit and a verdict
+(``pass`` when ``value <= tolerance``, ``fail`` otherwise, ``missing`` when a
+task it needs is absent or failed). Nothing here simulates: metrics are
+computed from stored results only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from comparison.lyapunov import mle_from_orbit
+from comparison.regimes import classify_brute_force
+from comparison.results import BruteForceResult, LyapunovResult, OrbitResult, RegimeResult
+from comparison.store import ResultStore
+from comparison.study import (
+    COMPARISONS,
+    REF_PAPER,
+    PlannedTask,
+    RosensteinPair,
+    StaticModesResult,
+    StudyPlan,
+    Variant,
+    load,
+    signals_of,
+)
+from comparison.tasks import BruteForcePoint, OrbitPoint
+from wagon.model import dof_names
+
+# -- tolerances (value <= tolerance passes) -------------------------------------------------------
+
+#: Engine tolerances. Both engines integrate the same equations with RK4 at the same step
+#: (h <= 1e-4 s dividing T); the cross-validation of mbs_models found agreement to ~5e-12 of the
+#: range over 20 s. 1e-6 allows round-off amplified over the longer runs here (up to ~100 s) while
+#: still failing any modelling error (the smallest one we know, paper vs exact kinematics, is ~1e-3).
+ENGINE_TOL = {
+    "static": 1.0e-8,  # Newton residuals ~1e-12 of the weight in both engines
+    "modes_frequency": 1.0e-5,  # Exudyn's modes use numerical differentiation of its residual (~1e-7 rel)
+    "modes_damping": 1.0e-5,
+    "time_history": 1.0e-6,
+    "poincare": 1.0e-6,
+    "orbit": 1.0e-6,
+    # Exudyn's monodromy is by central differences (rel. step 1e-6, comparison.orbits.FD_REL_STEP):
+    # truncation ~h^2 and round-off ~eps/h put its entries within ~1e-8..1e-6 of the exact tangent
+    "floquet": 1.0e-5,
+}
+
+#: Modelling tolerances: "the small-angle simplification changes the result by less than 1 %"
+#: (of the range, or absolutely for multipliers and damping ratios) -- the question a user asks.
+MODELLING_TOL = {
+    "static": 1.0e-2,
+    "modes_frequency": 1.0e-2,
+    "modes_damping": 1.0e-2,
+    "time_history": 1.0e-2,
+    "poincare": 1.0e-2,
+    "orbit": 1.0e-2,
+    "floquet": 1.0e-2,
+}
+
+#: MLE differences pass when within this many combined standard errors ...
+MLE_SIGMAS = 3.0
+#: ... plus this floor [1/s]: regimes.DEFAULT_MLE_ZERO_TOL, the study's resolution of a zero exponent.
+MLE_FLOOR_PER_S = 1.0e-3
+
+#: Relative sizes below this are treated as zero motion (SI): 1 nm, regimes.DEFAULT_ABS_SIZE_FLOOR.
+SIZE_FLOOR = 1.0e-9
+
+ANALYSES = (
+    "static", "modes", "time_history", "poincare", "orbit", "floquet", "mle", "regime", "bifurcation_speeds",
+)
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One engine-vs-reference (or modelling) number with its tolerance and verdict.
+
+    Attributes
+    ----------
+    case, model : str
+    comparison : {"engine", "modelling"}
+    analysis : str
+        One of :data:`ANALYSES`.
+    name : str
+        What is measured, in words.
+    speed_kmh : float
+        NaN for speed-independent metrics.
+    value, tolerance : float
+        ``value <= tolerance`` passes (NaN value: missing).
+    unit : str
+    verdict : {"pass", "fail", "missing"}
+    detail : str
+        The numbers behind the value (e.g. both engines' bracket of a bifurcation).
+    test, baseline : str
+        Variant labels.
+    """
+
+    case: str
+    model: str
+    comparison: str
+    analysis: str
+    name: str
+    speed_kmh: float
+    value: float
+    tolerance: float
+    unit: str
+    verdict: str
+    detail: str
+    test: str
+    baseline: str
+
+
+def verdict_of(value: float, tolerance: float) -> str:
+    if value is None or not math.isfinite(value):
+        return "missing"
+    return "pass" if value <= tolerance else "fail"
+
+
+def _tol(comparison: str, key: str) -> float:
+    return (ENGINE_TOL if comparison == "engine" else MODELLING_TOL)[key]
+
+
+# -- reading results ------------------------------------------------------------------------------
+
+
+def ok_result(store: ResultStore, planned: PlannedTask | None, cls):
+    """``cls.from_dict`` of a planned task's stored result, or None when absent or not ok."""
+    entry = load(store, planned)
+    if entry is None or not entry.ok:
+        return None
+    return cls.from_dict(entry.result)
+
+
+def orbit_of(store: ResultStore, planned: PlannedTask | None) -> OrbitPoint | None:
+    point = ok_result(store, planned, OrbitPoint)
+    return point if point is not None and point.orbit.converged else None
+
+
+def mle_for(
+    plan: StudyPlan, store: ResultStore, case: str, model: str, v: Variant, speed: float
+) -> LyapunovResult | None:
+    """The system exponent at a speed: tangent-QR, else Benettin, else Floquet of the shot orbit."""
+    for role in ("lyap_tangent", "lyap_benettin"):
+        res = ok_result(store, plan.find(case, model, v, role, speed), LyapunovResult)
+        if res is not None:
+            return res
+    point = orbit_of(store, plan.find(case, model, v, "orbit", speed))
+    return mle_from_orbit(point.orbit) if point is not None else None
+
+
+def regime_for(
+    plan: StudyPlan, store: ResultStore, case: str, model: str, v: Variant, speed: float, role: str = "bf_short"
+) -> RegimeResult | None:
+    bf = ok_result(store, plan.find(case, model, v, role, speed), BruteForcePoint)
+    if bf is None:
+        return None
+    return classify_brute_force(bf.brute, mle_for(plan, store, case, model, v, speed))
+
+
+# -- difference measures --------------------------------------------------------------------------
+
+
+def relative_max_difference(a: np.ndarray, b: np.ndarray, scale: np.ndarray) -> float:
+    """``max_j max_t |a_tj - b_tj| / scale_j`` over columns with ``scale_j > SIZE_FLOOR`` (NaN if none)."""
+    a, b, scale = np.atleast_2d(a), np.atleast_2d(b), np.asarray(scale, dtype=float)
+    if a.shape != b.shape or a.size == 0:
+        return math.nan
+    cols = scale > SIZE_FLOOR
+    if not np.any(cols):
+        return float(np.max(np.abs(a - b)))
+    return float(np.max(np.abs(a[:, cols] - b[:, cols]) / scale[cols]))
+
+
+def hausdorff(a: np.ndarray, b: np.ndarray) -> float:
+    """Hausdorff distance between two point sets (rows), Euclidean."""
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    return float(max(d.min(axis=1).max(), d.min(axis=0).max()))
+
+
+def match_multipliers(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest ``|mu_a - mu_b|`` after greedy nearest matching of the two multiplier sets."""
+    left = list(np.asarray(b, dtype=complex))
+    worst = 0.0
+    for mu in sorted(np.asarray(a, dtype=complex), key=lambda z: -abs(z)):
+        j = int(np.argmin([abs(mu - x) for x in left]))
+        worst = max(worst, abs(mu - left.pop(j)))
+    return worst
+
+
+def motion_scale(brute: BruteForceResult) -> np.ndarray:
+    """Per-coordinate range of the sampled window (max - min of q - q_static) [m, rad]."""
+    return brute.period_max_rel_static.max(axis=0) - brute.period_min_rel_static.min(axis=0)
+
+
+def bifurcation_brackets(orbits: list[tuple[float, OrbitResult | None]]) -> list[tuple[float, float, str]]:
+    """Grid intervals where the number of multipliers outside the unit circle changes.
+
+    ``orbits``: (speed km/h, orbit or None) in increasing speed. Returns
+    ``(low, high, what)`` with ``what`` e.g. ``"0->2 outside"``; a failed
+    shooting between two converged ones is skipped (its interval merges).
+    """
+    from comparison.orbits import n_outside
+
+    out: list[tuple[float, float, str]] = []
+    prev: tuple[float, int] | None = None
+    for v, orbit in orbits:
+        if orbit is None or not orbit.converged:
+            continue
+        k = n_outside(orbit.multipliers)
+        if prev is not None and k != prev[1]:
+            out.append((prev[0], v, f"{prev[1]}->{k} outside"))
+        prev = (v, k)
+    return out
+
+
+# -- the metrics ----------------------------------------------------------------------------------
+
+
+def compute_metrics(plan: StudyPlan, store: ResultStore) -> list[Metric]:
+    """All metrics of a study, from the store alone (module docstring)."""
+    out: list[Metric] = []
+    c = plan.config
+    for case in c.cases:
+        for model in c.models:
+            for comparison, test, base in COMPARISONS:
+                if test.engine == "exudyn" and not c.runs_exudyn(case.name):
+                    continue
+                out += _metrics_one(plan, store, case.name, model, comparison, test, base)
+    return out
+
+
+def _metrics_one(
+    plan: StudyPlan, store: ResultStore, case: str, model: str, comparison: str, test: Variant, base: Variant
+) -> list[Metric]:
+    rows: list[Metric] = []
+    nan = math.nan
+    names = dof_names(model)
+
+    def add(analysis: str, name: str, speed: float, value: float, tol: float, unit: str, detail: str = "") -> None:
+        rows.append(Metric(case, model, comparison, analysis, name, speed, float(value), float(tol), unit,
+                           verdict_of(value, tol), detail, test.label, base.label))
+
+    def pair(role: str, speed: float, cls):
+        return (ok_result(store, plan.find(case, model, test, role, speed), cls),
+                ok_result(store, plan.find(case, model, base, role, speed), cls))
+
+    # static and modes (speed-independent; one task each)
+    sa, sb = (ok_result(store, (plan.select(case=case, model=model, variant=v, role="static") or [None])[0],
+                        StaticModesResult) for v in (test, base))
+    if sa is not None and sb is not None:
+        scale = np.maximum(np.abs(sb.q), SIZE_FLOOR)
+        add("static", "max |dq| / |q| (static displacements)", nan,
+            relative_max_difference(sa.q[None], sb.q[None], scale), _tol(comparison, "static"), "-")
+        add("static", "max |dF| / F (static wheel loads)", nan,
+            float(np.max(np.abs(sa.contact_forces - sb.contact_forces) / np.abs(sb.contact_forces))),
+            _tol(comparison, "static"), "-")
+        add("modes", "max |df| / f (natural frequencies)", nan,
+            float(np.max(np.abs(sa.frequencies_hz - sb.frequencies_hz) / sb.frequencies_hz)),
+            _tol(comparison, "modes_frequency"), "-")
+        add("modes", "max |d zeta| (damping ratios)", nan, float(np.max(np.abs(sa.damping_ratios - sb.damping_ratios))),
+            _tol(comparison, "modes_damping"), "-")
+    else:
+        add("static", "static equilibrium", nan, nan, _tol(comparison, "static"), "-", "task missing or failed")
+        add("modes", "linear modes", nan, nan, _tol(comparison, "modes_frequency"), "-", "task missing or failed")
+
+    # time histories: max over the recorded run, relative to each coordinate's range
+    for p in plan.select(case=case, model=model, variant=base, role="signals"):
+        a = signals_of(load(store, plan.find(case, model, test, "signals", p.speed_kmh)))
+        b = signals_of(load(store, p))
+        value = nan
+        if a is not None and b is not None and a.y.shape == b.y.shape:
+            qa, qb = a.y[:, : len(names)], b.y[:, : len(names)]
+            value = relative_max_difference(qa, qb, qb.max(axis=0) - qb.min(axis=0))
+        add("time_history", "max_t |dq| / range(q), all coordinates", p.speed_kmh, value,
+            _tol(comparison, "time_history"), "of range")
+
+    # Poincare sets (short-transient brute force) and regimes
+    for p in plan.select(case=case, model=model, variant=test, role="bf_short"):
+        v = p.speed_kmh
+        a, b = pair("bf_short", v, BruteForcePoint)
+        value = nan
+        if a is not None and b is not None:
+            scale = float(np.linalg.norm(motion_scale(b.brute)))
+            qa = a.brute.samples[:, : len(names)] - a.brute.q_static
+            qb = b.brute.samples[:, : len(names)] - b.brute.q_static
+            value = hausdorff(qa, qb) / max(scale, SIZE_FLOOR)
+        add("poincare", "Hausdorff distance / motion size", v, value, _tol(comparison, "poincare"), "of size")
+        ra = regime_for(plan, store, case, model, test, v)
+        rb = regime_for(plan, store, case, model, base, v)
+        if ra is not None and rb is not None:
+            agree = ra.regime == rb.regime and ra.period == rb.period
+            detail = f"{test.label}: {ra.regime} {ra.period or ''}; {base.label}: {rb.regime} {rb.period or ''}"
+            add("regime", "regime and period agree (0 = yes)", v, 0.0 if agree else 1.0, 0.0, "-", detail)
+        else:
+            add("regime", "regime and period agree", v, nan, 0.0, "-", "task missing or failed")
+
+    # orbits and Floquet multipliers
+    series: dict[str, list[tuple[float, OrbitResult | None]]] = {test.label: [], base.label: []}
+    for p in plan.select(case=case, model=model, variant=test, role="orbit"):
+        v = p.speed_kmh
+        a = orbit_of(store, p)
+        b = orbit_of(store, plan.find(case, model, base, "orbit", v))
+        series[test.label].append((v, a.orbit if a else None))
+        series[base.label].append((v, b.orbit if b else None))
+        value, fl = nan, nan
+        if a is not None and b is not None and b.profile is not None:
+            n = len(names)
+            value = relative_max_difference(
+                a.orbit.poincare_state[None, :n], b.orbit.poincare_state[None, :n], b.profile.peak_to_peak
+            )
+            fl = match_multipliers(a.orbit.multipliers, b.orbit.multipliers)
+        add("orbit", "max |dx*| / range (section point of the period-1 orbit)", v, value,
+            _tol(comparison, "orbit"), "of range")
+        add("floquet", "max |d mu| (Floquet multipliers, matched)", v, fl, _tol(comparison, "floquet"), "-")
+        la = mle_from_orbit(a.orbit) if a is not None else None
+        lb = mle_from_orbit(b.orbit) if b is not None else None
+        _add_mle(add, "floquet", v, la, lb)
+
+    # MLE by the trajectory methods, against their uncertainties
+    for role in ("lyap_tangent", "lyap_benettin"):
+        for p in plan.select(case=case, model=model, variant=test, role=role):
+            if plan.find(case, model, base, role, p.speed_kmh) is None:
+                continue  # the baseline does not run this method (e.g. Benettin on reference/paper)
+            a, b = pair(role, p.speed_kmh, LyapunovResult)
+            _add_mle(add, role.removeprefix("lyap_"), p.speed_kmh, a, b)
+
+    # bifurcation speeds (multiplier leaves the unit circle between grid speeds), both engines' brackets
+    speeds_test = {v for v, _ in series[test.label]}
+    base_series = [(v, o) for v, o in series[base.label] if v in speeds_test]
+    br_a, br_b = bifurcation_brackets(series[test.label]), bifurcation_brackets(base_series)
+    same = [(lo, hi) for lo, hi, _ in br_a] == [(lo, hi) for lo, hi, _ in br_b]
+    detail = (f"{test.label}: {_fmt_brackets(br_a)}; {base.label}: {_fmt_brackets(br_b)} "
+              f"(grid {', '.join(f'{v:g}' for v in sorted(speeds_test))} km/h)")
+    add("bifurcation_speeds", "same bracketing grid intervals (0 = yes)", nan,
+        0.0 if same else 1.0 if series[test.label] else nan, 0.0, "-", detail)
+    return rows
+
+
+def _fmt_brackets(brackets: list[tuple[float, float, str]]) -> str:
+    return "none" if not brackets else ", ".join(f"[{lo:g}, {hi:g}] km/h ({w})" for lo, hi, w in brackets)
+
+
+def _add_mle(add, method: str, speed: float, a: LyapunovResult | None, b: LyapunovResult | None) -> None:
+    if a is None or b is None or not (a.status.ok and b.status.ok):
+        add("mle", f"|d MLE| ({method})", speed, math.nan, math.nan, "1/s", "task missing or failed")
+        return
+    sigma = math.hypot(_finite0(a.uncertainty_per_s), _finite0(b.uncertainty_per_s))
+    tol = MLE_SIGMAS * sigma + MLE_FLOOR_PER_S
+    add("mle", f"|d MLE| ({method}) vs 3 sigma + {MLE_FLOOR_PER_S:g}", speed, abs(a.mle_per_s - b.mle_per_s), tol,
+        "1/s", f"{a.mle_per_s:.6g} +- {a.uncertainty_per_s:.2g} vs {b.mle_per_s:.6g} +- {b.uncertainty_per_s:.2g}")
+
+
+def _finite0(x: float) -> float:
+    return float(x) if math.isfinite(x) else 0.0
+
+
+@dataclass(frozen=True)
+class MatrixCell:
+    """One cell of the verdict matrix: the worst verdict of a (case, model, comparison, analysis) group."""
+
+    case: str
+    model: str
+    comparison: str
+    analysis: str
+    verdict: str
+    n_pass: int
+    n_total: int
+    worst_ratio: float
+
+
+def verdict_matrix(metrics: Iterable[Metric]) -> list[MatrixCell]:
+    """Group metrics by (case, model, comparison, analysis); worst verdict first fail, then missing."""
+    groups: dict[tuple[str, str, str, str], list[Metric]] = {}
+    for m in metrics:
+        groups.setdefault((m.case, m.model, m.comparison, m.analysis), []).append(m)
+    cells = []
+    for key, ms in groups.items():
+        verdicts = [m.verdict for m in ms]
+        worst = "fail" if "fail" in verdicts else "missing" if "missing" in verdicts else "pass"
+        ratios = [m.value / m.tolerance if m.tolerance > 0 else (0.0 if m.value == 0 else math.inf)
+                  for m in ms if math.isfinite(m.value) and math.isfinite(m.tolerance)]
+        cells.append(MatrixCell(*key, worst, verdicts.count("pass"), len(ms), max(ratios) if ratios else math.nan))
+    return cells
+
+
+# -- the paper's claims ---------------------------------------------------------------------------
+
+#: Relative agreement asked of a quoted amplitude: the paper quotes two significant digits read
+#: off its diagrams, so +-20 % covers the reading; "<" claims are checked as bounds.
+AMPLITUDE_REL_TOL = 0.2
+
+#: The paper's quoted maximum vertical displacements [mm] (car body, bogie frame) per model and speed
+#: (Section 3.1, and Section 3.2 for 85 and 100 km/h, which it gives for the quarter model).
+PAPER_AMPLITUDES_MM = {
+    ("half", 90.0): (0.12, 0.05),
+    ("quarter", 90.0): (0.14, 0.055),
+    ("half", 120.0): (0.65, 0.45),
+    ("quarter", 120.0): (0.6, 0.4),
+    ("quarter", 85.0): (0.05, 0.022),
+    ("quarter", 100.0): (0.14, 0.055),
+}
+#: Upper bounds below 75 km/h [mm] (car body, bogie): half 0.03 / 0.02, quarter 0.04 / 0.02.
+PAPER_BOUNDS_BELOW_75_MM = {"half": (0.03, 0.02), "quarter": (0.04, 0.02)}
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims, what the study finds, and the verdict."""
+
+    claim: str
+    finding: str
+    verdict: str  # "reproduced" | "not reproduced" | "not evaluated"
+    evidence: str
+
+
+def _amplitudes_mm(
+    plan: StudyPlan, store: ResultStore, case: str, model: str, speed: float
+) -> tuple[float, float] | None:
+    """Max |z - z_static| of car body and bogie over the settled period-1 orbit [mm] (reference/paper)."""
+    point = orbit_of(store, plan.find(case, model, REF_PAPER, "orbit", speed))
+    if point is None or point.profile is None:
+        return None
+    names = dof_names(model)
+    prof = point.profile.max_rel_static
+    from comparison.study import bogie_coordinate
+
+    return 1e3 * float(prof[names.index("carbody_z")]), 1e3 * float(prof[names.index(bogie_coordinate(model))])
+
+
+def _regime_text(r: RegimeResult | None) -> str:
+    if r is None:
+        return "missing"
+    return f"period-{r.period}" if r.regime == "periodic" else r.regime
+
+
+def paper_claims(plan: StudyPlan, store: ResultStore, case: str = "paper") -> list[Claim]:
+    """The paper's claims (Sections 3.1-3.2 and the conclusions) against the study's stored results."""
+    c = plan.config
+    if case not in [x.name for x in c.cases]:
+        return []
+    claims: list[Claim] = []
+    grid = sorted(c.grid_kmh)
+
+    def orbit_evidence(model: str, speeds: Iterable[float]) -> tuple[bool, str]:
+        parts, all_stable = [], True
+        for v in speeds:
+            pt = orbit_of(store, plan.find(case, model, REF_PAPER, "orbit", v))
+            if pt is None:
+                parts.append(f"{v:g}: no orbit")
+                all_stable = False
+                continue
+            mu = float(np.abs(pt.orbit.multipliers[0]))
+            all_stable &= bool(pt.orbit.stable)
+            parts.append(f"{v:g}: |mu|max={mu:.6f}")
+        return all_stable, "; ".join(parts)
+
+    def regimes_at(model: str, v: float) -> str:
+        short = regime_for(plan, store, case, model, REF_PAPER, v, "bf_short")
+        settled = regime_for(plan, store, case, model, REF_PAPER, v, "bf_settled")
+        mle = mle_for(plan, store, case, model, REF_PAPER, v)
+        mle_text = f"MLE {mle.mle_per_s:.4g} +- {mle.uncertainty_per_s:.2g} 1/s ({mle.method})" if mle else "no MLE"
+        return (f"short transient: {_regime_text(short)}; settled: {_regime_text(settled)}; {mle_text}")
+
+    for model in c.models:
+        low = [v for v in grid if v <= 75.0]
+        stable, ev = orbit_evidence(model, low)
+        claims.append(Claim(
+            f"{model}: period-1 motion up to 75 km/h",
+            "stable period-1 orbits (all Floquet multipliers inside the unit circle)" if stable and low
+            else "not all speeds up to 75 km/h have a stable period-1 orbit",
+            "reproduced" if stable and low else ("not evaluated" if not low else "not reproduced"),
+            ev,
+        ))
+        for v, text, expect in ((75.0, "period-6 (car body) / period-4 (bogie) at 75 km/h", "periodic>1"),
+                                (85.0, "multi-periodic motion at 85 km/h", "periodic>1"),
+                                (100.0, "chaos at 100 km/h", "chaotic")):
+            if v not in grid:
+                claims.append(Claim(f"{model}: {text}", "speed not in the study's grid", "not evaluated", ""))
+                continue
+            stable, ev = orbit_evidence(model, [v])
+            r = regime_for(plan, store, case, model, REF_PAPER, v, "bf_settled") or regime_for(
+                plan, store, case, model, REF_PAPER, v, "bf_short")
+            mle = mle_for(plan, store, case, model, REF_PAPER, v)
+            if expect == "chaotic":
+                found = r is not None and r.regime == "chaotic" and mle is not None and mle.mle_per_s > 0
+            else:
+                found = r is not None and r.regime == "periodic" and r.period > 1
+            claims.append(Claim(
+                f"{model}: {text}",
+                ("stable period-1 orbit" if stable else "no stable period-1 orbit") + f"; {regimes_at(model, v)}",
+                "reproduced" if found else "not reproduced",
+                ev,
+            ))
+        # amplitudes
+        bound = PAPER_BOUNDS_BELOW_75_MM[model]
+        below = [v for v in grid if v < 75.0]
+        amps = [(v, _amplitudes_mm(plan, store, case, model, v)) for v in below]
+        known = [(v, a) for v, a in amps if a is not None]
+        if known:
+            car = max(a[0] for _, a in known)
+            bog = max(a[1] for _, a in known)
+            ok = car < bound[0] and bog < bound[1]
+            claims.append(Claim(
+                f"{model}: max vertical displacement below 75 km/h < {bound[0]:g} / {bound[1]:g} mm (car body / bogie)",
+                f"{car:.3g} / {bog:.3g} mm (max over {', '.join(f'{v:g}' for v, _ in known)} km/h, settled orbit)",
+                "reproduced" if ok else "not reproduced",
+                "max |z - z_static| over the shot period-1 orbit (reference, paper kinematics)",
+            ))
+        for (m, v), (pc, pb) in PAPER_AMPLITUDES_MM.items():
+            if m != model:
+                continue
+            a = _amplitudes_mm(plan, store, case, model, v) if v in grid else None
+            if a is None:
+                claims.append(Claim(f"{model}: {v:g} km/h amplitudes {pc:g} / {pb:g} mm", "no orbit at this speed",
+                                    "not evaluated", ""))
+                continue
+            ok = all(abs(x - p) <= AMPLITUDE_REL_TOL * p for x, p in zip(a, (pc, pb), strict=True))
+            claims.append(Claim(
+                f"{model}: {v:g} km/h max vertical displacement {pc:g} / {pb:g} mm (car body / bogie)",
+                f"{a[0]:.3g} / {a[1]:.3g} mm",
+                "reproduced" if ok else "not reproduced",
+                f"settled period-1 orbit; tolerance +-{AMPLITUDE_REL_TOL:.0%} of the quoted value",
+            ))
+    # half vs quarter agreement
+    if "half" in c.models and "quarter" in c.models:
+        worst, where = 0.0, ""
+        for v in grid:
+            aq = _amplitudes_mm(plan, store, case, "quarter", v)
+            ah = _amplitudes_mm(plan, store, case, "half", v)
+            if aq is None or ah is None:
+                continue
+            for k, body in enumerate(("car body", "bogie")):
+                rel = abs(aq[k] - ah[k]) / max(ah[k], 1e-12)
+                if rel > worst:
+                    worst, where = rel, f"{body} at {v:g} km/h: quarter {aq[k]:.3g} mm, half {ah[k]:.3g} mm"
+        claims.append(Claim(
+            "half and quarter models agree (differences 'very small and can be ignored')",
+            f"largest relative difference of max displacements {worst:.3g} ({where})",
+            "reproduced" if worst <= AMPLITUDE_REL_TOL else "not reproduced",
+            f"tolerance {AMPLITUDE_REL_TOL:.0%} (the paper's own quoted half/quarter values differ by up to 17 %)",
+        ))
+    # per-coordinate Lyapunov at 100 km/h
+    for model in c.models:
+        pair = ok_result(store, plan.find(case, model, REF_PAPER, "rosenstein", 100.0), RosensteinPair)
+        if pair is None:
+            claims.append(Claim(
+                f"{model}: Lyapunov exponent at 100 km/h positive for the car body, negative for the bogie",
+                "not computed", "not evaluated", ""))
+            continue
+        car, bog = pair.carbody.mle_per_s, pair.bogie.mle_per_s
+        system = mle_for(plan, store, case, model, REF_PAPER, 100.0)
+        ok = car > 0 > bog
+        claims.append(Claim(
+            f"{model}: Lyapunov exponent at 100 km/h positive for the car body, negative for the bogie",
+            f"per-coordinate (Rosenstein) car body {car:.4g} +- {pair.carbody.uncertainty_per_s:.2g} 1/s, "
+            f"bogie {bog:.4g} +- {pair.bogie.uncertainty_per_s:.2g} 1/s; whole system "
+            + (f"{system.mle_per_s:.4g} +- {system.uncertainty_per_s:.2g} 1/s ({system.method})" if system else "n/a"),
+            "reproduced" if ok else "not reproduced",
+            "a per-coordinate exponent is not the system's; the system exponent decides chaos",
+        ))
+    return claims

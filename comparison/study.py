@@ -1,0 +1,651 @@
+"""The study behind ``wagon-study report`` and ``compare``: which tasks, from a validated :class:`StudyConfig`.
+
+A study is a list of :class:`PlannedTask` -- one :class:`comparison.tasks.Task`
+per (case, model, variant, speed, role) -- computed through the result store
+(:func:`comparison.sweep.run_tasks`), so a rerun reuses every stored result.
+The report reads the same plan back from the store; it never simulates.
+
+Variants are the three engine/kinematics pairs the comparison needs:
+
+* ``reference/paper`` -- the paper's equations (small-angle kinematics);
+* ``reference/exact`` -- the same wagon with exact planar kinematics;
+* ``exudyn/exact`` -- the multibody engine.
+
+``exudyn/exact`` vs ``reference/exact`` is the **engine error**;
+``reference/exact`` vs ``reference/paper`` the **modelling difference**.
+
+Roles (the analysis each task runs):
+
+``static``      static equilibrium and linear modes (:func:`run_static_modes`)
+``bf_short``    brute-force column after the short, stated transient (the paper's kind of diagram)
+``bf_settled``  brute-force column with the transient extended until the settling criterion holds
+``orbit``       period-1 orbit by shooting with its Floquet multipliers, continued forward in speed
+``lyap_tangent`` / ``lyap_benettin``  largest Lyapunov exponent of the whole system
+``rosenstein``  the paper's per-coordinate reading (car body and bogie) (:func:`run_rosenstein`)
+``signals``     time history, phase plane, Poincaré section, spectrum (:func:`run_signals`)
+``settling``    long run from static equilibrium: distance of the Poincaré points from the
+                shot orbit against time (:func:`run_settling`)
+
+The extra analyses are ``"module:function"`` runners of this module (see
+:mod:`comparison.tasks`), so they enter the task key like the named ones.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from comparison.results import AnalysisResult, LyapunovResult, SignalsResult
+from comparison.store import ResultStore, StoredEntry
+from comparison.sweep import SweepReport, run_tasks
+from comparison.tasks import (
+    BifurcationSettings,
+    LyapunovSettings,
+    OrbitSettings,
+    Task,
+    TaskOutput,
+    speed_chain,
+    unique_tasks,
+)
+from wagon.model import Status, dof_names, kmh_to_m_s
+from wagon.parameters import WagonParameters, load_preset
+
+# ---------------------------------------------------------------------------------------------
+# Variants, cases, settings
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Variant:
+    """An engine with one of its kinematics."""
+
+    engine: str
+    kinematics: str
+
+    @property
+    def label(self) -> str:
+        return f"{self.engine}/{self.kinematics}"
+
+
+REF_PAPER = Variant("reference", "paper")
+REF_EXACT = Variant("reference", "exact")
+EXUDYN = Variant("exudyn", "exact")
+VARIANTS = (REF_PAPER, REF_EXACT, EXUDYN)
+
+#: (name, variant under test, baseline): the two differences the comparison separates.
+COMPARISONS = (("engine", EXUDYN, REF_EXACT), ("modelling", REF_EXACT, REF_PAPER))
+
+ROLES = (
+    "static",
+    "bf_short",
+    "bf_settled",
+    "orbit",
+    "lyap_tangent",
+    "lyap_benettin",
+    "rosenstein",
+    "signals",
+    "settling",
+)
+
+
+@dataclass(frozen=True)
+class Case:
+    """A parameter set the study runs: a name and its resolved parameters."""
+
+    name: str
+    params: WagonParameters
+
+
+@dataclass(frozen=True)
+class StaticSettings:
+    """Settings of the ``static`` role (none are needed; the class keeps the task key explicit)."""
+
+    with_modes: bool = True
+
+
+@dataclass(frozen=True)
+class SignalsSettings:
+    """Settings of the ``signals`` role (:func:`comparison.signals.compute_signals`)."""
+
+    transient_periods: int = 100
+    n_periods: int = 32
+    samples_per_period: int = 32
+    window: str = "rectangular"
+
+
+@dataclass(frozen=True)
+class RosensteinSettings:
+    """Settings of the ``rosenstein`` role (:func:`comparison.lyapunov.mle_rosenstein`), per coordinate."""
+
+    transient_periods: int = 100
+    n_periods: int = 100
+    samples_per_period: int = 16
+
+
+@dataclass(frozen=True)
+class SettlingSettings:
+    """Settings of the ``settling`` role.
+
+    Attributes
+    ----------
+    duration_s : float
+        Simulated time from static equilibrium [s]; long against the car-body
+        decay time ``1 / (zeta omega)`` (hundreds of seconds with the paper's parameters).
+    max_points : int
+        Poincaré points kept (evenly thinned) in the stored result.
+    orbit : OrbitSettings
+        Shooting of the orbit the distances refer to.
+    """
+
+    duration_s: float = 3000.0
+    max_points: int = 600
+    orbit: OrbitSettings = OrbitSettings()
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Everything a study computes; validated at construction (before any simulation).
+
+    Speeds are km/h here (the CLI's unit); tasks carry m/s.
+
+    Attributes
+    ----------
+    name : str
+        ``"default"``, ``"quick"`` or ``"compare"`` (shown in the report).
+    cases : tuple of Case
+    models : tuple of str
+    grid_kmh : tuple of float
+        Reference grid: short-transient brute force, shooting, tangent MLE (both kinematics).
+    exudyn_grid_kmh : tuple of float
+        Exudyn grid for short-transient brute force and shooting (a subset of ``grid_kmh``:
+        each Exudyn step costs ~5-10 us against ~1 us for the compiled reference).
+    lyapunov_grid_kmh : tuple of float
+        Speeds of the tangent-QR exponent (reference, both kinematics).
+    figure_speeds_kmh : tuple of float
+        The paper's figure set (signals, per-coordinate Rosenstein, Benettin) on every variant.
+    settled_speeds_kmh, exudyn_settled_speeds_kmh : tuple of float
+        Settled brute-force columns on the reference (both kinematics) and on Exudyn.
+    settling_speeds_kmh : tuple of float
+        Long settling runs (reference, paper kinematics).
+    exudyn_figure_speeds_kmh : tuple of float or None
+        Figure speeds Exudyn runs (signals, Benettin); None: all of ``figure_speeds_kmh``.
+    exudyn_cases : tuple of str
+        Cases Exudyn runs on (all by default).
+
+    The per-coordinate Rosenstein reading runs on the reference only (both kinematics): it is the
+    paper's method, not a check of the engine.
+    """
+
+    name: str
+    cases: tuple[Case, ...]
+    models: tuple[str, ...]
+    grid_kmh: tuple[float, ...]
+    exudyn_grid_kmh: tuple[float, ...]
+    lyapunov_grid_kmh: tuple[float, ...]
+    figure_speeds_kmh: tuple[float, ...]
+    settled_speeds_kmh: tuple[float, ...]
+    exudyn_settled_speeds_kmh: tuple[float, ...]
+    settling_speeds_kmh: tuple[float, ...]
+    bf_short: BifurcationSettings
+    bf_settled: BifurcationSettings
+    orbit_reference: OrbitSettings
+    orbit_exudyn: OrbitSettings
+    lyap_tangent: LyapunovSettings
+    lyap_benettin: LyapunovSettings
+    rosenstein: RosensteinSettings
+    signals: SignalsSettings
+    settling: SettlingSettings
+    exudyn_figure_speeds_kmh: tuple[float, ...] | None = None
+    exudyn_cases: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.cases:
+            raise ValueError("cases: expected at least one case")
+        names = [c.name for c in self.cases]
+        if len(set(names)) != len(names):
+            raise ValueError(f"cases: names must be unique, got {names}")
+        if not self.models or any(m not in ("quarter", "half") for m in self.models):
+            raise ValueError(f"models: expected quarter and/or half, got {self.models!r}")
+        for field in (
+            "grid_kmh", "exudyn_grid_kmh", "lyapunov_grid_kmh", "figure_speeds_kmh", "settled_speeds_kmh",
+            "exudyn_settled_speeds_kmh", "settling_speeds_kmh",
+        ):
+            speeds = getattr(self, field)
+            for v in speeds:
+                if not (math.isfinite(v) and 0.0 < v <= 500.0):
+                    raise ValueError(f"{field}: expected speeds in (0, 500] km/h, got {v!r}")
+            if len(set(speeds)) != len(speeds):
+                raise ValueError(f"{field}: repeated speeds in {speeds!r}")
+        if not self.grid_kmh:
+            raise ValueError("grid_kmh: expected at least one speed")
+        if self.bf_short.mode != "fixed" or self.bf_settled.mode != "settled":
+            raise ValueError("bf_short must be mode 'fixed' and bf_settled mode 'settled'")
+        if self.lyap_tangent.method != "tangent" or self.lyap_benettin.method != "benettin":
+            raise ValueError("lyap_tangent must use method 'tangent' and lyap_benettin 'benettin'")
+        if self.exudyn_cases is not None and not set(self.exudyn_cases) <= set(names):
+            raise ValueError(f"exudyn_cases: {self.exudyn_cases!r} are not all among the cases {names}")
+
+    def case(self, name: str) -> Case:
+        for c in self.cases:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def figure_speeds(self, v: Variant) -> tuple[float, ...]:
+        if v.engine == "exudyn" and self.exudyn_figure_speeds_kmh is not None:
+            return tuple(s for s in self.figure_speeds_kmh if s in self.exudyn_figure_speeds_kmh)
+        return self.figure_speeds_kmh
+
+    def runs_exudyn(self, case: str) -> bool:
+        return self.exudyn_cases is None or case in self.exudyn_cases
+
+
+def _grid(start: float, stop: float, step: float) -> tuple[float, ...]:
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return tuple(round(start + i * step, 10) for i in range(n))
+
+
+#: The paper's figure speeds (Figs. 5-10) [km/h].
+PAPER_FIGURE_SPEEDS_KMH = (70.0, 75.0, 85.0, 100.0, 110.0, 120.0)
+
+#: Cases of the report: the paper's preset and the nonlinear case with contact loss.
+REPORT_PRESETS = ("paper", "empty-wagon")
+
+
+def default_config() -> StudyConfig:
+    """The embedded defaults of ``wagon-study report`` (sized for a few minutes on 2 cores)."""
+    grid = _grid(40.0, 300.0, 10.0)
+    return StudyConfig(
+        name="default",
+        cases=tuple(Case(p, load_preset(p)) for p in REPORT_PRESETS),
+        models=("quarter", "half"),
+        grid_kmh=grid,
+        exudyn_grid_kmh=_grid(40.0, 300.0, 20.0),
+        lyapunov_grid_kmh=_grid(40.0, 300.0, 20.0),
+        figure_speeds_kmh=PAPER_FIGURE_SPEEDS_KMH,
+        settled_speeds_kmh=PAPER_FIGURE_SPEEDS_KMH,
+        exudyn_settled_speeds_kmh=(100.0,),
+        settling_speeds_kmh=(100.0,),
+        bf_short=BifurcationSettings(mode="fixed", transient_periods=100, n_samples=30, samples_per_period=32),
+        # settled to 1 % of the motion's size: a diagram cannot show finer spread; the cap bounds the cost
+        bf_settled=BifurcationSettings(
+            mode="settled", transient_periods=100, n_samples=30, samples_per_period=32, settle_tol=1.0e-2,
+            max_transient_periods=6000, settle_chunk_periods=100, contact=False,
+        ),
+        orbit_reference=OrbitSettings(profile_samples_per_period=200),
+        # Exudyn has no exact tangent: central differences (forward ones were measured to differ from the
+        # reference's exact tangent by ~6e-4 in |mu|, too coarse to check an engine)
+        orbit_exudyn=OrbitSettings(monodromy="fd-central", profile_samples_per_period=200),
+        lyap_tangent=LyapunovSettings(method="tangent", transient_periods=100, n_periods=300, n_blocks=6),
+        lyap_benettin=LyapunovSettings(method="benettin", transient_periods=100, n_periods=300, n_blocks=6),
+        rosenstein=RosensteinSettings(),
+        signals=SignalsSettings(),
+        settling=SettlingSettings(duration_s=3000.0),
+    )
+
+
+def quick_config() -> StudyConfig:
+    """``report --quick``: the same study on coarser grids and shorter runs (about a minute)."""
+    base = default_config()
+    return dataclasses.replace(
+        base,
+        name="quick",
+        grid_kmh=(60.0, 75.0, 85.0, 100.0, 120.0),
+        exudyn_grid_kmh=(75.0, 100.0),
+        lyapunov_grid_kmh=(75.0, 100.0),
+        figure_speeds_kmh=(75.0, 100.0),
+        exudyn_figure_speeds_kmh=(100.0,),
+        settled_speeds_kmh=(100.0,),
+        exudyn_settled_speeds_kmh=(),
+        settling_speeds_kmh=(100.0,),
+        bf_short=dataclasses.replace(base.bf_short, transient_periods=50, n_samples=12),
+        bf_settled=dataclasses.replace(base.bf_settled, transient_periods=50, n_samples=12, max_transient_periods=800),
+        orbit_reference=OrbitSettings(profile_samples_per_period=64),
+        orbit_exudyn=OrbitSettings(monodromy="fd-central", profile_samples_per_period=64),
+        lyap_tangent=dataclasses.replace(base.lyap_tangent, transient_periods=30, n_periods=60),
+        lyap_benettin=dataclasses.replace(base.lyap_benettin, transient_periods=20, n_periods=40),
+        rosenstein=RosensteinSettings(transient_periods=30, n_periods=40),
+        signals=SignalsSettings(transient_periods=20, n_periods=16, samples_per_period=32),
+        settling=SettlingSettings(duration_s=400.0, max_points=300),
+    )
+
+
+def tiny_config() -> StudyConfig:
+    """The test suite's study: :func:`quick_config` on one model and fewer speeds (same code path)."""
+    q = quick_config()
+    return dataclasses.replace(
+        q,
+        name="tiny",
+        models=("quarter",),
+        grid_kmh=(75.0, 100.0),
+        exudyn_grid_kmh=(100.0,),
+        lyapunov_grid_kmh=(100.0,),
+        figure_speeds_kmh=(100.0,),
+        exudyn_cases=("paper",),
+        bf_short=dataclasses.replace(q.bf_short, transient_periods=20, n_samples=8),
+        bf_settled=dataclasses.replace(q.bf_settled, transient_periods=20, n_samples=8, max_transient_periods=200),
+        lyap_tangent=dataclasses.replace(q.lyap_tangent, transient_periods=10, n_periods=30),
+        lyap_benettin=dataclasses.replace(q.lyap_benettin, transient_periods=10, n_periods=30),
+        rosenstein=RosensteinSettings(transient_periods=10, n_periods=30),
+        signals=SignalsSettings(transient_periods=10, n_periods=8, samples_per_period=32),
+        settling=SettlingSettings(duration_s=60.0, max_points=100),
+    )
+
+
+CONFIGS = {"default": default_config, "quick": quick_config, "tiny": tiny_config}
+
+
+# ---------------------------------------------------------------------------------------------
+# Extra runners (``comparison.study:run_*``)
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class StaticModesResult(AnalysisResult):
+    """Static equilibrium and linear modes of one model.
+
+    Attributes
+    ----------
+    q : ndarray, shape (n_dof,)
+        Static displacements from the unloaded reference [m, rad], positive down.
+    contact_forces : ndarray, shape (n_wheels,)
+        Static wheel loads [N].
+    residual : float
+        Relative force residual of the equilibrium [-].
+    frequencies_hz, damping_ratios : ndarray, shape (n_dof,)
+        Modes sorted by frequency [Hz], [-].
+    eigenvalues : ndarray, shape (n_dof,), complex [1/s]
+    status : Status
+    message : str
+    """
+
+    result_type: ClassVar[str] = "static_modes"
+
+    q: np.ndarray
+    contact_forces: np.ndarray
+    residual: float
+    frequencies_hz: np.ndarray
+    damping_ratios: np.ndarray
+    eigenvalues: np.ndarray
+    status: Status
+    message: str = ""
+
+
+def run_static_modes(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """Static equilibrium and modes (speed-independent; the task's speed is a placeholder)."""
+    model = task.build_model()
+    eq = model.static_equilibrium()
+    modes = model.linear_modes()
+    result = StaticModesResult(
+        q=eq.q, contact_forces=eq.contact_forces, residual=float(eq.residual), frequencies_hz=modes.frequencies_hz,
+        damping_ratios=modes.damping_ratios, eigenvalues=modes.eigenvalues, status=Status.SUCCESS,
+    )
+    return TaskOutput(result, None)
+
+
+def run_signals(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """Signals at the task's speed from static equilibrium (every variant starts from its own)."""
+    from comparison.signals import compute_signals
+
+    s: SignalsSettings = task.settings
+    result = compute_signals(
+        task.build_model(), task.speed_m_s, None, transient_periods=s.transient_periods, n_periods=s.n_periods,
+        samples_per_period=s.samples_per_period, window=s.window,
+    )
+    return TaskOutput(result, None)
+
+
+@dataclass(frozen=True, eq=False)
+class RosensteinPair(AnalysisResult):
+    """The paper's per-coordinate exponents of the car body and the (leading) bogie."""
+
+    result_type: ClassVar[str] = "rosenstein_pair"
+
+    carbody: LyapunovResult
+    bogie: LyapunovResult
+    status: Status
+    message: str = ""
+
+
+def bogie_coordinate(model: str) -> str:
+    """The bogie's vertical coordinate name (the leading bogie of the half model)."""
+    return "bogie_z" if model == "quarter" else "bogie1_z"
+
+
+def run_rosenstein(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """Rosenstein estimates from the car body's and the bogie's vertical displacement."""
+    from comparison.lyapunov import mle_rosenstein
+
+    s: RosensteinSettings = task.settings
+    model = task.build_model()
+    kw = dict(transient_periods=s.transient_periods, n_periods=s.n_periods, samples_per_period=s.samples_per_period)
+    car = mle_rosenstein(model, task.speed_m_s, "carbody_z", **kw)
+    bog = mle_rosenstein(model, task.speed_m_s, bogie_coordinate(task.model), **kw)
+    status = car.status if not car.status.ok else bog.status
+    return TaskOutput(RosensteinPair(car, bog, status, car.message if not car.status.ok else bog.message), None)
+
+
+@dataclass(frozen=True, eq=False)
+class SettlingResult(AnalysisResult):
+    """How the stroboscopic samples of a run from static equilibrium approach the shot orbit.
+
+    Attributes
+    ----------
+    speed : float [m/s]
+    period_s : float
+        Forcing period ``T`` [s].
+    times_s : ndarray, shape (n,)
+        Section times ``t = n T`` kept (evenly thinned) [s].
+    q_rel_static : ndarray, shape (n, n_dof)
+        Displacements at those times relative to static equilibrium [m, rad].
+    orbit_q_rel_static : ndarray, shape (n_dof,)
+        The orbit's section point relative to static equilibrium [m, rad] (NaN if shooting failed).
+    distance : ndarray, shape (n,)
+        ``max_j |q_j - q*_j| / ptp_j`` over the displacement coordinates ``j``, ``ptp`` the
+        orbit's peak-to-peak range [-].
+    orbit_peak_to_peak : ndarray, shape (n_dof,) [m, rad]
+    leading_abs_multiplier : float
+        ``|mu_max|`` of the orbit: the predicted decay per period of the slowest transient.
+    predicted_decay_per_s : float
+        ``ln|mu_max| / T`` [1/s].
+    status : Status
+    message : str
+    """
+
+    result_type: ClassVar[str] = "settling"
+
+    speed: float
+    period_s: float
+    times_s: np.ndarray
+    q_rel_static: np.ndarray
+    orbit_q_rel_static: np.ndarray
+    distance: np.ndarray
+    orbit_peak_to_peak: np.ndarray
+    leading_abs_multiplier: float
+    predicted_decay_per_s: float
+    status: Status
+    message: str = ""
+
+
+def run_settling(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """Shoot the period-1 orbit, then run from static equilibrium and measure the approach to it."""
+    from comparison import orbits
+    from comparison.tasks import orbit_profile
+
+    s: SettlingSettings = task.settings
+    model = task.build_model()
+    speed = task.speed_m_s
+    eq = model.static_equilibrium()
+    n_dof = model.n_dof
+    guess, status, message = orbits.seed_from_static(model, speed, s.orbit.seed_transient_periods)
+    orbit = None
+    if status.ok:
+        orbit = orbits.shoot_orbit(model, speed, guess, period_n=1, tol=s.orbit.tol, max_iter=s.orbit.max_iter,
+                                   monodromy=s.orbit.monodromy)
+    T = float(orbits.first_periodic_section(model, speed)[0])
+    n_sections = int(math.floor(s.duration_s / T))
+    every = max(1, int(math.ceil(n_sections / s.max_points)))
+    t_eval = T * np.arange(0, n_sections + 1, every, dtype=float)
+    traj = model.simulate(eq.state(), t_eval, speed)
+    q_rel = traj.q - eq.q
+    nan_dof = np.full(n_dof, np.nan)
+    if orbit is not None and orbit.converged and orbit.status.ok:
+        profile = orbit_profile(model, orbit, s.orbit.profile_samples_per_period)
+        q_star = orbit.poincare_state[:n_dof] - eq.q
+        ptp = profile.peak_to_peak
+        mu = float(np.abs(orbit.multipliers[0]))
+        # only translational coordinates: their range is in metres and comparable
+        cols = [j for j, n in enumerate(dof_names(task.model)) if n.endswith("_z")]
+        distance = np.max(np.abs(q_rel[:, cols] - q_star[cols]) / ptp[cols], axis=1)
+        decay = math.log(mu) / T
+    else:
+        q_star, ptp, mu, decay = nan_dof, nan_dof, math.nan, math.nan
+        distance = np.full(traj.t.size, np.nan)
+        status = orbit.status if orbit is not None and not orbit.status.ok else Status.SOLVER_FAILURE
+        message = "orbit for the settling reference did not converge"
+    if not traj.status.ok:
+        status, message = traj.status, traj.message
+    result = SettlingResult(
+        speed=speed, period_s=T, times_s=traj.t, q_rel_static=q_rel, orbit_q_rel_static=q_star, distance=distance,
+        orbit_peak_to_peak=ptp, leading_abs_multiplier=mu, predicted_decay_per_s=decay,
+        status=status if not status.ok else Status.SUCCESS, message=message if not status.ok else "",
+    )
+    return TaskOutput(result, None)
+
+
+#: Role -> runner ("module:function" when the runner lives here, else a name of comparison.tasks.ANALYSES).
+ROLE_ANALYSIS = {
+    "static": "comparison.study:run_static_modes",
+    "bf_short": "bifurcation",
+    "bf_settled": "bifurcation",
+    "orbit": "orbit",
+    "lyap_tangent": "lyapunov",
+    "lyap_benettin": "lyapunov",
+    "rosenstein": "comparison.study:run_rosenstein",
+    "signals": "comparison.study:run_signals",
+    "settling": "comparison.study:run_settling",
+}
+
+#: Speed the speed-independent ``static`` task carries (any valid value; it is part of its key only).
+STATIC_PLACEHOLDER_KMH = 100.0
+
+
+# ---------------------------------------------------------------------------------------------
+# The plan
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PlannedTask:
+    """One task of the study and where it belongs."""
+
+    case: str
+    model: str
+    variant: Variant
+    role: str
+    speed_kmh: float
+    task: Task
+
+
+@dataclass(frozen=True)
+class StudyPlan:
+    """All tasks of a study, addressable by (case, model, variant, role, speed)."""
+
+    config: StudyConfig
+    items: tuple[PlannedTask, ...]
+
+    def tasks(self) -> list[Task]:
+        return unique_tasks(p.task for p in self.items)
+
+    def select(
+        self, *, case: str | None = None, model: str | None = None, variant: Variant | None = None,
+        role: str | None = None,
+    ) -> list[PlannedTask]:
+        return [
+            p for p in self.items
+            if (case is None or p.case == case) and (model is None or p.model == model)
+            and (variant is None or p.variant == variant) and (role is None or p.role == role)
+        ]
+
+    def find(self, case: str, model: str, variant: Variant, role: str, speed_kmh: float) -> PlannedTask | None:
+        for p in self.items:
+            if (p.case, p.model, p.variant, p.role) == (case, model, variant, role) and math.isclose(
+                p.speed_kmh, speed_kmh, rel_tol=0.0, abs_tol=1e-9
+            ):
+                return p
+        return None
+
+
+def _task(case: Case, model: str, v: Variant, role: str, speed_kmh: float, settings) -> Task:
+    return Task(
+        engine=v.engine, model=model, kinematics=v.kinematics, params=case.params, speed_m_s=kmh_to_m_s(speed_kmh),
+        analysis=ROLE_ANALYSIS[role], settings=settings,
+    )
+
+
+def plan_study(config: StudyConfig) -> StudyPlan:
+    """Every task of ``config`` (pure: same config, same tasks and keys)."""
+    items: list[PlannedTask] = []
+
+    def add(case: Case, model: str, v: Variant, role: str, speeds: Sequence[float], settings) -> None:
+        for s in speeds:
+            items.append(PlannedTask(case.name, model, v, role, float(s), _task(case, model, v, role, s, settings)))
+
+    c = config
+    for case in c.cases:
+        variants = [v for v in VARIANTS if v.engine != "exudyn" or c.runs_exudyn(case.name)]
+        for model in c.models:
+            for v in variants:
+                exu = v.engine == "exudyn"
+                grid = c.exudyn_grid_kmh if exu else c.grid_kmh
+                add(case, model, v, "static", (STATIC_PLACEHOLDER_KMH,), StaticSettings())
+                add(case, model, v, "bf_short", grid, c.bf_short)
+                add(case, model, v, "bf_settled", c.exudyn_settled_speeds_kmh if exu else c.settled_speeds_kmh,
+                    c.bf_settled)
+                add(case, model, v, "signals", c.figure_speeds(v), c.signals)
+                if not exu:
+                    add(case, model, v, "rosenstein", c.figure_speeds_kmh, c.rosenstein)
+                if v != REF_PAPER:
+                    add(case, model, v, "lyap_benettin", c.figure_speeds(v), c.lyap_benettin)
+                else:
+                    add(case, model, v, "settling", c.settling_speeds_kmh, c.settling)
+                if not exu:
+                    add(case, model, v, "lyap_tangent", c.lyapunov_grid_kmh, c.lyap_tangent)
+                # period-1 orbits continued forward along speed, each seeded by the previous stored orbit
+                chain = speed_chain(
+                    [kmh_to_m_s(s) for s in grid], engine=v.engine, model=model, kinematics=v.kinematics,
+                    params=case.params, analysis="orbit", settings=c.orbit_exudyn if exu else c.orbit_reference,
+                    direction="forward", seeded=True,
+                )
+                for s, t in zip(sorted(grid), chain, strict=True):
+                    items.append(PlannedTask(case.name, model, v, "orbit", float(s), t))
+    return StudyPlan(c, tuple(items))
+
+
+def run_study(
+    plan: StudyPlan, store: ResultStore, *, workers: int | None = None, progress: bool = True
+) -> SweepReport:
+    """Compute every task of ``plan`` not yet in ``store`` (a rerun reuses all of them)."""
+    # Expensive chains first: the scheduler starts ready tasks in list order, and the long sequential
+    # Exudyn orbit chains bound the wall time, so they must not wait behind hundreds of cheap tasks.
+    def cost_rank(task: Task) -> int:
+        return 0 if task.engine == "exudyn" else 1
+
+    tasks = sorted(plan.tasks(), key=cost_rank)
+    return run_tasks(tasks, store, workers=workers, progress=progress, desc="study")
+
+
+def load(store: ResultStore, planned: PlannedTask | None) -> StoredEntry | None:
+    """The stored entry of a planned task (``None`` when absent, corrupt, or ``planned`` is None)."""
+    return None if planned is None else store.get(planned.task.key)
+
+
+def signals_of(entry: StoredEntry | None) -> SignalsResult | None:
+    if entry is None or not entry.ok:
+        return None
+    return SignalsResult.from_dict(entry.result)

@@ -1,0 +1,132 @@
+"""``wagon-study compare`` and ``wagon-study report``: the comparison study and its HTML report.
+
+Both run a :class:`comparison.study.StudyConfig` through the result store in
+``--out`` (a rerun reuses every stored result), then read the store alone to
+write their outputs. Every input is checked before any computation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+import warnings
+from pathlib import Path
+
+from comparison.metrics import compute_metrics, verdict_matrix
+from comparison.store import CorruptEntryWarning, ResultStore
+from comparison.study import CONFIGS, Case, StudyConfig, plan_study, run_study
+from comparison.sweep import default_workers
+from reports.cli_common import UsageError, check_positive_int, parameters_from_args, parse_speed_range
+
+DEFAULT_REPORT_DIR = "wagon-report"
+
+
+def _out_dir(text: str) -> Path:
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"out: {str(out)!r} exists and is not a folder")
+    if not out.resolve().parent.exists():
+        raise UsageError(f"out: folder {str(out.parent)!r} does not exist")
+    return out
+
+
+def _workers(args: argparse.Namespace) -> int:
+    return default_workers() if args.workers is None else check_positive_int(args.workers, "workers")
+
+
+def _run(config: StudyConfig, out: Path, workers: int, progress: bool):
+    plan = plan_study(config)
+    store = ResultStore(out / "store")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CorruptEntryWarning)
+        report = run_study(plan, store, workers=workers, progress=progress)
+    for w in caught:
+        if issubclass(w.category, CorruptEntryWarning):
+            print(f"warning: {w.message}", file=sys.stderr)
+    return plan, store, report
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    out = _out_dir(args.out)
+    workers = _workers(args)
+    config = CONFIGS[args.config]() if args.config else (CONFIGS["quick"]() if args.quick else CONFIGS["default"]())
+    start = time.perf_counter()
+    plan, store, report = _run(config, out, workers, not args.no_progress)
+    from reports.html import render_report  # local: matplotlib only when rendering
+
+    path = render_report(plan, store, out, study_wall_s=report.wall_s)
+    size = path.stat().st_size
+    print(f"study ({config.name}): {report.one_line()}")
+    print(f"report: {path.resolve()} ({size / 1e6:.2f} MB, {time.perf_counter() - start:.1f} s wall)")
+    if report.interrupted:
+        print("interrupted: every finished task is stored; rerun the same command to resume", file=sys.stderr)
+        return 130
+    return 0
+
+
+def compare_config(args: argparse.Namespace) -> StudyConfig:
+    """The ``compare`` study: the given preset, models and speeds on every variant (no figures' extras)."""
+    params = parameters_from_args(args)
+    models = tuple(m.strip() for m in args.models.split(",") if m.strip())
+    for m in models:
+        if m not in ("quarter", "half"):
+            raise UsageError(f"models: expected quarter and/or half, got {m!r}")
+    if not models:
+        raise UsageError("models: expected at least one of quarter, half")
+    speeds = tuple(float(v) for v in parse_speed_range(args.speeds))
+    base = CONFIGS["quick"]() if args.quick else CONFIGS["default"]()
+    return dataclasses.replace(
+        base, name="compare", cases=(Case(params.name, params),), models=models, grid_kmh=speeds,
+        exudyn_grid_kmh=speeds, lyapunov_grid_kmh=speeds, figure_speeds_kmh=speeds, exudyn_figure_speeds_kmh=None,
+        settled_speeds_kmh=(), exudyn_settled_speeds_kmh=(), settling_speeds_kmh=(),
+    )
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    config = compare_config(args)
+    out = _out_dir(args.out)
+    workers = _workers(args)
+    plan, store, report = _run(config, out, workers, not args.no_progress)
+    from reports.html import write_metrics_csv
+
+    metrics = compute_metrics(plan, store)
+    write_metrics_csv(out / "metrics.csv", metrics)
+    print(f"study (compare): {report.one_line()}")
+    for c in verdict_matrix(metrics):
+        print(f"  {c.case:<12s} {c.model:<8s} {c.comparison:<10s} {c.analysis:<19s} {c.verdict.upper():<8s} "
+              f"{c.n_pass}/{c.n_total}")
+    print(f"metrics: {(out / 'metrics.csv').resolve()} ({len(metrics)} rows)")
+    return 0 if all(m.verdict == "pass" for m in metrics if m.comparison == "engine") else 1
+
+
+def register(subparsers: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]) -> None:
+    """Add ``compare`` and ``report`` to the ``wagon-study`` parser."""
+    preset = parents[0]
+    p = subparsers.add_parser(
+        "compare", parents=[preset],
+        help="run both engines over a speed range (through the result store) and write engine-vs-reference "
+        "and modelling metrics with tolerances and verdicts to DIR/metrics.csv",
+    )
+    p.add_argument("--models", default="quarter,half", help="comma list of quarter, half (default both)")
+    p.add_argument("--speeds", default="60:120:10", help="START:STOP:STEP or comma list in km/h (default 60:120:10)")
+    p.add_argument("--quick", action="store_true", help="shorter runs (the report's --quick settings)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder of the result store and metrics.csv")
+    p.add_argument("--workers", default=None, help="worker processes (default: the number of CPUs)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_compare)
+
+    p = subparsers.add_parser(
+        "report",
+        help="the main job: run the study (preset paper and empty-wagon, both models, both engines) and write "
+        "one self-contained index.html with the CSV data behind every figure",
+    )
+    p.add_argument(
+        "--out", default=DEFAULT_REPORT_DIR, metavar="DIR", help=f"output folder (default {DEFAULT_REPORT_DIR})"
+    )
+    p.add_argument("--quick", action="store_true", help="coarser speed grid and shorter runs (about a minute)")
+    p.add_argument("--config", default=None, choices=sorted(CONFIGS), help=argparse.SUPPRESS)
+    p.add_argument("--workers", default=None, help="worker processes (default: the number of CPUs)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_report)

@@ -1,0 +1,142 @@
+"""Figures as pure functions: data in, a matplotlib ``Figure`` out (Agg backend, no pyplot state).
+
+The report describes every figure as :class:`Panel` objects holding
+:class:`Series`; the same series are written to the figure's CSV file, so the
+data behind each figure is exactly what is drawn. Engines and kinematics are
+told apart by marker *and* line style as well as colour (:data:`STYLES`), so a
+figure reads in greyscale too.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless; must precede the figure imports below
+import numpy as np  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+
+@dataclass(frozen=True)
+class Style:
+    color: str
+    marker: str
+    linestyle: str
+
+
+#: One style per variant label (comparison.study.Variant.label) and for auxiliary series.
+STYLES: dict[str, Style] = {
+    "reference/paper": Style("#1b5e9e", "o", "-"),
+    "reference/exact": Style("#2e7d32", "s", "--"),
+    "exudyn/exact": Style("#c62828", "x", ":"),
+    "prediction": Style("#555555", "", "-."),
+    "bound": Style("#777777", "", (0, (1, 1))),  # type: ignore[arg-type]
+}
+DEFAULT_STYLE = Style("#6a1b9a", "^", "-.")
+
+
+@dataclass(frozen=True)
+class Series:
+    """One drawn series.
+
+    Attributes
+    ----------
+    label : str
+        Legend entry.
+    style_key : str
+        A key of :data:`STYLES` (the variant label), so the same engine looks the same everywhere.
+    x, y : ndarray, shape (n,)
+    kind : {"line", "points"}
+    """
+
+    label: str
+    style_key: str
+    x: np.ndarray
+    y: np.ndarray
+    kind: str = "line"
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One axes: title, axis labels with units, series, optional log scale."""
+
+    title: str
+    xlabel: str
+    ylabel: str
+    series: tuple[Series, ...]
+    logy: bool = False
+    logx: bool = False
+    hlines: tuple[float, ...] = field(default_factory=tuple)
+
+
+def panel_figure(panels: Sequence[Panel], ncols: int = 2, width_in: float = 9.0, row_height_in: float = 3.2) -> Figure:
+    """A grid of panels (``ncols`` wide) with legends, labels and consistent styles."""
+    n = max(1, len(panels))
+    ncols = min(ncols, n)
+    nrows = (n + ncols - 1) // ncols
+    fig = Figure(figsize=(width_in, row_height_in * nrows), layout="constrained")
+    FigureCanvasAgg(fig)
+    for k, panel in enumerate(panels):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        drawn = False
+        for s in panel.series:
+            st = STYLES.get(s.style_key, DEFAULT_STYLE)
+            x, y = np.asarray(s.x, dtype=float), np.asarray(s.y, dtype=float)
+            if panel.logy:
+                y = np.where(y > 0, y, np.nan)
+            if not np.any(np.isfinite(y)):
+                continue
+            drawn = True
+            if s.kind == "points":
+                ax.plot(x, y, linestyle="none", marker=st.marker or ".", markersize=4, color=st.color,
+                        markerfacecolor="none" if st.marker in ("o", "s") else st.color, label=s.label, alpha=0.85)
+            else:
+                ax.plot(x, y, linestyle=st.linestyle, marker=st.marker if x.size <= 40 else None, markersize=4,
+                        color=st.color, markerfacecolor="none", label=s.label, linewidth=1.2)
+        for h in panel.hlines:
+            ax.axhline(h, color="#999999", linewidth=0.8, linestyle="-")
+        if panel.logy and drawn:
+            ax.set_yscale("log")
+        if panel.logx:
+            ax.set_xscale("log")
+        ax.set_title(panel.title, fontsize=9)
+        ax.set_xlabel(panel.xlabel, fontsize=8)
+        ax.set_ylabel(panel.ylabel, fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, linewidth=0.3, alpha=0.6)
+        if drawn:
+            ax.legend(fontsize=7, loc="best")
+        else:
+            ax.text(0.5, 0.5, "no data (task missing or failed)", transform=ax.transAxes, ha="center", va="center",
+                    fontsize=8)
+    return fig
+
+
+def figure_png(fig: Figure, dpi: int = 90) -> bytes:
+    """PNG bytes of ``fig``."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+CSV_COLUMNS = ("panel", "series", "style", "x_label", "y_label", "x", "y")
+
+
+def write_panels_csv(path: str | Path, panels: Sequence[Panel]) -> int:
+    """The data of every series of ``panels`` as a tidy CSV (exact ``repr`` floats); returns the rows."""
+    rows = 0
+    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for p in panels:
+            for s in p.series:
+                for x, y in zip(np.asarray(s.x, dtype=float), np.asarray(s.y, dtype=float), strict=True):
+                    w.writerow([p.title, s.label, s.style_key, p.xlabel, p.ylabel, repr(float(x)), repr(float(y))])
+                    rows += 1
+    return rows

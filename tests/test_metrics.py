@@ -1,0 +1,71 @@
+"""Known-answer tests of the metric building blocks and verdicts (comparison.metrics)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from comparison.metrics import (
+    Metric,
+    bifurcation_brackets,
+    hausdorff,
+    match_multipliers,
+    relative_max_difference,
+    verdict_matrix,
+    verdict_of,
+)
+from comparison.results import OrbitResult
+from wagon.model import Status
+
+
+def test_hausdorff_of_shifted_sets_is_the_shift():
+    a = np.array([[0.0, 0.0], [1.0, 0.0]])
+    # b = a shifted by (0, 0.5) plus one extra point at distance 2 from every point of a
+    b = np.array([[0.0, 0.5], [1.0, 0.5], [0.5, 2.0 + 0.0]])
+    # farthest b-point from a: (0.5, 2) at distance sqrt(0.25 + 4)
+    assert math.isclose(hausdorff(a, b), math.sqrt(4.25), rel_tol=1e-15)
+    assert hausdorff(a, a) == 0.0
+
+
+def test_multipliers_are_matched_not_compared_by_position():
+    a = np.array([0.9 + 0.1j, 0.9 - 0.1j, 0.2])
+    b = np.array([0.2 + 1e-6, 0.9 - 0.1j, 0.9 + 0.1j])  # same set, other order, one moved by 1e-6
+    assert math.isclose(match_multipliers(a, b), 1e-6, rel_tol=1e-6)
+
+
+def test_relative_max_difference_per_column_range():
+    a = np.array([[1.0, 10.0], [2.0, 30.0]])
+    b = np.array([[1.1, 10.0], [2.0, 31.0]])
+    # column 0: 0.1 / 1, column 1: 1 / 20
+    assert math.isclose(relative_max_difference(a, b, np.array([1.0, 20.0])), 0.1, rel_tol=1e-12)
+    # a zero-range column is skipped (its difference has no scale)
+    assert math.isclose(relative_max_difference(a, b, np.array([0.0, 20.0])), 0.05, rel_tol=1e-12)
+
+
+def _orbit(mults) -> OrbitResult:
+    n = len(mults)
+    return OrbitResult(speed=1.0, period_n=1, period_s=1.0, t0_s=0.0, converged=True, residual=0.0, iterations=1,
+                       poincare_state=np.zeros(n), monodromy=np.eye(n), multipliers=np.asarray(mults, dtype=complex),
+                       stable=all(abs(m) < 1 for m in mults), mle_per_s=0.0, monodromy_method="tangent",
+                       fd_rel_step=0.0, tol=1e-10, status=Status.SUCCESS)
+
+
+def test_bifurcation_brackets_find_where_a_multiplier_leaves_the_circle():
+    series = [(60.0, _orbit([0.5, 0.1])), (70.0, _orbit([0.9, 0.1])), (80.0, None), (90.0, _orbit([-1.2, 0.1])),
+              (100.0, _orbit([-1.3, 0.1]))]
+    # the failed shooting at 80 merges its neighbours' interval
+    assert bifurcation_brackets(series) == [(70.0, 90.0, "0->1 outside")]
+    assert bifurcation_brackets(series[:2]) == []
+
+
+def test_verdicts_and_matrix():
+    assert verdict_of(1.0, 1.0) == "pass" and verdict_of(1.5, 1.0) == "fail" and verdict_of(math.nan, 1) == "missing"
+
+    def m(value, tol, speed):
+        return Metric("paper", "quarter", "engine", "orbit", "x", speed, value, tol, "-", verdict_of(value, tol), "",
+                      "a", "b")
+
+    cells = verdict_matrix([m(0.5, 1.0, 60.0), m(2.0, 1.0, 70.0), m(math.nan, 1.0, 80.0)])
+    (cell,) = cells
+    assert (cell.verdict, cell.n_pass, cell.n_total, cell.worst_ratio) == ("fail", 1, 3, 2.0)

@@ -1,0 +1,135 @@
+"""The HTML report: rendered through the real ``wagon-study report`` code path on a tiny study.
+
+The tiny study (``comparison.study.tiny_config``) is ``--quick`` on one model and fewer speeds; it
+runs every role and every variant, so every section of the report has data.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from comparison.store import ResultStore
+from reports.cli import main
+from reports.html import SECTIONS, stored_value
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("report")
+    rc = main(["report", "--config", "tiny", "--out", str(out), "--workers", "2", "--no-progress"])
+    assert rc == 0
+    return out
+
+
+class _Cells(HTMLParser):
+    """Collects every tag's attributes (for the self-containment and the numbers checks)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: list[tuple[str, dict[str, str | None]]] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append((tag, dict(attrs)))
+
+
+def _tags(path: Path) -> list[tuple[str, dict[str, str | None]]]:
+    p = _Cells()
+    p.feed(path.read_text(encoding="utf-8"))
+    return p.tags
+
+
+def test_report_writes_html_and_csv_for_every_figure(report: Path):
+    html = (report / "index.html").read_text(encoding="utf-8")
+    n_img = html.count("<img ")
+    csvs = list((report / "data").glob("*.csv"))
+    # one CSV per figure (reports.html.Figures writes both together)
+    assert n_img == len(csvs) > 0
+    for sid, _ in SECTIONS:
+        assert f'<section id="{sid}">' in html
+        assert f'href="#{sid}"' in html  # table of contents
+    assert 'id="verdict-matrix"' in html and (report / "metrics.csv").exists()
+
+
+def test_report_is_self_contained(report: Path):
+    html = (report / "index.html").read_text(encoding="utf-8")
+    for tag, attrs in _tags(report / "index.html"):
+        for name in ("src", "href"):
+            value = attrs.get(name) or ""
+            assert not re.match(r"\s*(https?:)?//", value, re.I), (tag, name, value[:80])
+            if name == "src" and name in attrs:
+                assert value.startswith("data:"), (tag, value[:80])
+        assert not (tag == "script" and attrs.get("src")), "external script"
+        assert not (tag == "link" and attrs.get("href")), "linked resource"
+    assert not re.search(r"url\(\s*['\"]?\s*(https?:)?//", html, re.I)
+    assert "@import" not in html
+
+
+def test_report_numbers_equal_the_stored_results(report: Path):
+    store = ResultStore(report / "store")
+    checked = 0
+    for tag, attrs in _tags(report / "index.html"):
+        if tag != "td" or attrs.get("data-key") is None:
+            continue
+        entry = json.loads(store.path(attrs["data-key"]).read_text(encoding="utf-8"))
+        expected = stored_value(entry, attrs["data-path"]) * float(attrs["data-scale"])
+        # exact: the report must embed the stored number itself (times its stated unit factor), never a rounding
+        assert float(attrs["data-value"]) == expected, attrs
+        checked += 1
+    assert checked > 0
+    # and every shown rounding says how many significant digits it keeps
+    assert "significant digits" in (report / "index.html").read_text(encoding="utf-8")
+
+
+def _browser_available() -> bool:
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return False
+    return Path(CHROMIUM).exists() or shutil.which("chromium") is not None
+
+
+@pytest.mark.skipif(not _browser_available() and not os.environ.get("CI"),
+                    reason="chromium or playwright absent (CI installs them and must run this test)")
+def test_report_renders_in_a_headless_browser(report: Path):
+    from playwright.sync_api import sync_playwright
+
+    errors: list[str] = []
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 390, "height": 844})  # a narrow (phone) screen
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto((report / "index.html").resolve().as_uri())
+            page.wait_for_load_state("load")
+            widths = page.eval_on_selector_all("img", "imgs => imgs.map(i => i.complete ? i.naturalWidth : 0)")
+            assert widths and all(w > 0 for w in widths), widths
+            for sid, title in SECTIONS:
+                assert page.locator(f"section#{sid} h2").inner_text().strip() == title
+            assert page.locator("#verdict-matrix td[data-verdict]").count() > 0
+            # the page fits a narrow screen: nothing wider than the viewport except inside scroll boxes
+            overflow = page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
+            assert overflow <= 1, overflow
+        finally:
+            browser.close()
+    assert errors == []
+
+
+@pytest.mark.slow
+def test_default_report_runs(tmp_path: Path):
+    rc = main(["report", "--out", str(tmp_path), "--no-progress"])
+    assert rc == 0
+    assert (tmp_path / "index.html").stat().st_size > 0
