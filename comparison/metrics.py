@@ -151,10 +151,11 @@ def orbit_of(store: ResultStore, planned: PlannedTask | None) -> OrbitPoint | No
 
 
 def mle_for(
-    plan: StudyPlan, store: ResultStore, case: str, model: str, v: Variant, speed: float
+    plan: StudyPlan, store: ResultStore, case: str, model: str, v: Variant, speed: float,
+    roles: tuple[str, ...] = ("lyap_tangent", "lyap_benettin"),
 ) -> LyapunovResult | None:
-    """The system exponent at a speed: tangent-QR, else Benettin, else Floquet of the shot orbit."""
-    for role in ("lyap_tangent", "lyap_benettin"):
+    """The system exponent at a speed: tangent-QR, else Benettin (of ``roles``), else Floquet of the shot orbit."""
+    for role in roles:
         res = ok_result(store, plan.find(case, model, v, role, speed), LyapunovResult)
         if res is not None:
             return res
@@ -163,12 +164,13 @@ def mle_for(
 
 
 def regime_for(
-    plan: StudyPlan, store: ResultStore, case: str, model: str, v: Variant, speed: float, role: str = "bf_short"
+    plan: StudyPlan, store: ResultStore, case: str, model: str, v: Variant, speed: float, role: str = "bf_short",
+    mle_roles: tuple[str, ...] = ("lyap_tangent", "lyap_benettin"),
 ) -> RegimeResult | None:
     bf = ok_result(store, plan.find(case, model, v, role, speed), BruteForcePoint)
     if bf is None:
         return None
-    return classify_brute_force(bf.brute, mle_for(plan, store, case, model, v, speed))
+    return classify_brute_force(bf.brute, mle_for(plan, store, case, model, v, speed, mle_roles))
 
 
 # -- difference measures --------------------------------------------------------------------------
@@ -279,6 +281,8 @@ def _metrics_one(
 
     # time histories: max over the recorded run, relative to each coordinate's range
     for p in plan.select(case=case, model=model, variant=base, role="signals"):
+        if plan.find(case, model, test, "signals", p.speed_kmh) is None:
+            continue  # the variant under test does not run this speed
         a = signals_of(load(store, plan.find(case, model, test, "signals", p.speed_kmh)))
         b = signals_of(load(store, p))
         value = nan
@@ -299,8 +303,10 @@ def _metrics_one(
             qb = b.brute.samples[:, : len(names)] - b.brute.q_static
             value = hausdorff(qa, qb) / max(scale, SIZE_FLOOR)
         add("poincare", "Hausdorff distance / motion size", v, value, _tol(comparison, "poincare"), "of size")
-        ra = regime_for(plan, store, case, model, test, v)
-        rb = regime_for(plan, store, case, model, base, v)
+        # the same evidence for both (the Floquet exponent of each one's orbit): the engines run
+        # different trajectory methods (Exudyn has no tangent), which must not decide the comparison
+        ra = regime_for(plan, store, case, model, test, v, mle_roles=())
+        rb = regime_for(plan, store, case, model, base, v, mle_roles=())
         if ra is not None and rb is not None:
             agree = ra.regime == rb.regime and ra.period == rb.period
             detail = f"{test.label}: {ra.regime} {ra.period or ''}; {base.label}: {rb.regime} {rb.period or ''}"

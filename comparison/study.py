@@ -265,8 +265,10 @@ def default_config() -> StudyConfig:
         cases=tuple(Case(p, load_preset(p)) for p in REPORT_PRESETS),
         models=("quarter", "half"),
         grid_kmh=grid,
-        exudyn_grid_kmh=_grid(40.0, 300.0, 20.0),
-        lyapunov_grid_kmh=_grid(40.0, 300.0, 20.0),
+        # Exudyn's shooting needs 2 n_dof + 1 copies per Newton step (central differences): ~20-35 s per
+        # half-model speed, so its grid is coarser than the reference's
+        exudyn_grid_kmh=(40.0, 70.0, 100.0, 120.0, 160.0, 200.0, 250.0, 300.0),
+        lyapunov_grid_kmh=(40.0, 60.0, 80.0, 100.0, 120.0, 160.0, 200.0, 250.0, 300.0),
         figure_speeds_kmh=PAPER_FIGURE_SPEEDS_KMH,
         settled_speeds_kmh=PAPER_FIGURE_SPEEDS_KMH,
         exudyn_settled_speeds_kmh=(100.0,),
@@ -296,8 +298,8 @@ def quick_config() -> StudyConfig:
         base,
         name="quick",
         grid_kmh=(60.0, 75.0, 85.0, 100.0, 120.0),
-        exudyn_grid_kmh=(75.0, 100.0),
-        lyapunov_grid_kmh=(75.0, 100.0),
+        exudyn_grid_kmh=(100.0,),
+        lyapunov_grid_kmh=(100.0,),
         figure_speeds_kmh=(75.0, 100.0),
         exudyn_figure_speeds_kmh=(100.0,),
         settled_speeds_kmh=(100.0,),
