@@ -47,6 +47,10 @@ PACKAGE = "wagon-study"
 #: ``reports`` is left out on purpose: it only reads results.
 SOURCE_PACKAGES = ("wagon", "reference_ode", "mbs_models", "comparison")
 
+#: Files under SOURCE_PACKAGES that only read stored results (metrics, CSV export): editing them must
+#: not invalidate the store.
+RESULT_READERS = ("comparison/metrics.py", "comparison/export.py")
+
 #: Named analyses -> ``"module:function"`` runner (see the module docstring for the signature).
 ANALYSES: dict[str, str] = {
     "bifurcation": "comparison.tasks:run_bifurcation",
@@ -88,7 +92,8 @@ def code_version() -> str:
     """``"<package version>+<sha256 prefix of the result-relevant sources>"``, computed once.
 
     The hash covers the relative path and bytes of every ``*.py`` file under
-    :data:`SOURCE_PACKAGES`, so any code change invalidates stored results.
+    :data:`SOURCE_PACKAGES` except :data:`RESULT_READERS`, so any change to code that
+    computes results invalidates stored results.
     """
     try:
         version = importlib.metadata.version(PACKAGE)
@@ -101,7 +106,7 @@ def code_version() -> str:
         if not folder.is_dir():
             continue
         for path in sorted(folder.rglob("*.py")):
-            if "__pycache__" in path.parts:
+            if "__pycache__" in path.parts or path.relative_to(root).as_posix() in RESULT_READERS:
                 continue
             digest.update(path.relative_to(root).as_posix().encode())
             digest.update(b"\0")
