@@ -39,6 +39,7 @@ through -1 (period doubling), real through +1 (fold/pitchfork), complex pair
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -66,6 +67,29 @@ FD_MIN_SCALE = 1.0e-3
 COMPLEX_TOL = 1.0e-6
 
 MONODROMY_METHODS = ("auto", "tangent", "fd-central", "fd-forward")
+
+#: Relative round-off floor of a period's flow: the residual ``||P(x) - x||_inf`` of a
+#: converged orbit is ~1e-14 for the reference engine (states ~0.8 m, ~4000 RK4 steps,
+#: measured) and Exudyn's; 1e-12 of the state's size leaves two decades of margin, and only
+#: matters when ``tol`` is asked below it (then Newton would stagnate at the floor).
+ROUNDING_FLOOR = 1.0e-12
+
+#: Sufficient-decrease constant of the Armijo test (Nocedal & Wright, Sec. 3.1: "c1 = 1e-4").
+ARMIJO_C = 1.0e-4
+
+#: Step halvings per Newton iteration before the line search gives up: 2^-30 ~ 1e-9 of the
+#: Newton step, far below any step that still changes the residual.
+MAX_BACKTRACKS = 20
+
+#: Orbit periods simulated before the second Newton run when the first fails: the seed
+#: transient's default (tasks.OrbitSettings); 10 sufficed for the failure it was added for
+#: (empty-wagon half model, 60 -> 75 km/h, |mu_max| = 0.90 at 75 km/h).
+RELAX_PERIODS = 20
+
+#: Newton iterations from the given guess before relaxing by simulation: from a nearby guess
+#: Newton converges quadratically in 2-3 iterations (measured along 40-300 km/h on the paper
+#: preset, continued every 5 km/h); more than 8 means the guess is outside Newton's basin.
+FIRST_TRY_ITER = 8
 
 
 def first_periodic_section(model: Model, speed_m_s: float) -> tuple[float, int]:
@@ -176,6 +200,23 @@ def _sorted_multipliers(monodromy: np.ndarray) -> np.ndarray:
     return mu[np.argsort(-np.abs(mu), kind="stable")]
 
 
+def newton_threshold(tol: float, x: np.ndarray) -> float:
+    """The residual Newton stops at: ``max(tol, ROUNDING_FLOOR * max(||x||_inf, 1))`` (SI units).
+
+    ``tol`` is the requested absolute tolerance; the second term keeps the
+    test above what the flow's round-off can resolve for a state of size
+    ``||x||_inf`` (see :data:`ROUNDING_FLOOR`), so a tolerance asked below it
+    still stops instead of stagnating.
+    """
+    scale = max(float(np.max(np.abs(x))) if x.size else 0.0, 1.0)
+    return max(float(tol), ROUNDING_FLOOR * scale)
+
+
+def _flow_message(status: Status, message: str) -> str:
+    """A non-empty failure text (``flow_tangent`` returns a status without a message)."""
+    return message if message else f"flow over the period failed ({status.value})"
+
+
 def shoot_orbit(
     model: Model,
     speed_m_s: float,
@@ -186,8 +227,25 @@ def shoot_orbit(
     max_iter: int = 20,
     monodromy: str = "auto",
     fd_rel_step: float | None = None,
+    max_backtracks: int = MAX_BACKTRACKS,
+    relax_periods: int = RELAX_PERIODS,
 ) -> OrbitResult:
-    """Find a period-``period_n`` orbit by Newton's method on ``P^n(x) - x = 0``.
+    """Find a period-``period_n`` orbit by damped Newton on ``F(x) = P^n(x) - x = 0``.
+
+    Each iteration solves ``(M - I) dx = -F(x)`` and tries ``x + lam dx`` for
+    ``lam = 1, 1/2, 1/4, ...`` (at most ``max_backtracks`` halvings) until the
+    flow succeeds and the Armijo test ``||F(x + lam dx)||_2 <= (1 - ARMIJO_C lam) ||F(x)||_2``
+    holds. The Newton direction is a descent direction of ``||F||_2^2``
+    wherever ``P`` is differentiable, so a small enough ``lam`` always
+    reduces the residual; the full step is taken (quadratic convergence)
+    once the iterate is close. If Newton still fails (a local minimum of
+    ``||F||`` of the non-smooth map), the state is relaxed by simulation and
+    shot again (``relax_periods``). Without the line search a guess far from the
+    orbit, e.g. the previous speed's orbit when contact is lost at the new
+    speed, gets a Jacobian of the wrong piece of the non-smooth flow, a step
+    of metres and a blow-up. The full step is evaluated with the Jacobian
+    (the usual case costs one flow per iteration, as undamped Newton);
+    shorter steps with a plain flow, and the Jacobian at the accepted point.
 
     Parameters
     ----------
@@ -199,52 +257,60 @@ def shoot_orbit(
     period_n : int
         Number of forcing periods of the orbit.
     tol : float
-        Convergence when ``||P^n(x) - x||_inf <= tol`` (SI units of the state).
+        Convergence when ``||P^n(x) - x||_inf <= max(tol, ROUNDING_FLOOR max(||x||_inf, 1))``
+        (SI units of the state; :func:`newton_threshold`).
     max_iter : int
-        Newton iterations (each one ``model.flow`` call, or one ``flow_tangent``).
+        Newton iterations (accepted steps).
     monodromy : {"auto", "tangent", "fd-central", "fd-forward"}
         See :func:`period_map_jacobian`.
     fd_rel_step : float, optional
+    max_backtracks : int
+        Step halvings per iteration before the line search gives up.
+    relax_periods : int
+        When Newton from ``x0`` fails, simulate ``relax_periods`` orbit periods
+        from the best iterate (an attracting orbit pulls the state into
+        Newton's basin, by ``|mu_max|`` per period) and run Newton once more;
+        0 disables this.
 
     Returns
     -------
     OrbitResult
         ``multipliers``, ``monodromy``, ``stable`` and ``mle_per_s`` are those
-        at the returned state (the last Newton iterate when not converged).
+        at the returned state (the last accepted iterate when not converged).
+        ``message`` is non-empty whenever ``converged`` is false, and names
+        the iteration and the reason.
     """
     speed = check_speed(speed_m_s)
     if period_n < 1:
         raise ValueError(f"period_n: expected an integer >= 1, got {period_n!r}")
+    if relax_periods < 0:
+        raise ValueError(f"relax_periods: expected an integer >= 0, got {relax_periods!r}")
     T, n0 = first_periodic_section(model, speed)
     t0 = n0 * T
-    x = np.array(x0, dtype=float).reshape(-1)
+    duration = period_n * T
+    x_start = np.array(x0, dtype=float).reshape(-1)
+    args = (model, t0, duration, speed, tol, max_iter, monodromy, fd_rel_step, max_backtracks)
+    # From a far guess damped Newton creeps; give up early and relax instead (see FIRST_TRY_ITER).
+    first_iter = min(max_iter, FIRST_TRY_ITER) if relax_periods > 0 else max_iter
+    run = _newton(x_start, model, t0, duration, speed, tol, first_iter, monodromy, fd_rel_step, max_backtracks)
+    iterations = run.iterations
+    message = run.message
+    if not run.converged and relax_periods > 0:
+        # Relax towards an attracting orbit by simulation, from the best point Newton reached
+        # (the start when it could not even flow that), then shoot again once.
+        x_relax = run.x if run.status.ok else x_start
+        res = model.flow(x_relax[None, :], t0, relax_periods * duration, speed)
+        if res.status.ok:
+            first = run.message
+            run = _newton(np.asarray(res.y, dtype=float)[0], *args)
+            iterations += run.iterations
+            note = f"Newton from the guess failed ({first}); shot again after {relax_periods} periods of simulation"
+            message = note if run.converged else f"{note}: {run.message}"
+        else:
+            message = f"{run.message}; relaxation by simulation failed: {_flow_message(res.status, res.message)}"
+    x, M, status, used, rel = run.x, run.jacobian, run.status, run.method, run.rel_step
+    residual, converged = run.residual, run.converged
     n = x.size
-    status, message, used, rel = Status.SUCCESS, "", monodromy, 0.0
-    M = np.full((n, n), np.nan)
-    residual = math.inf
-    converged = False
-    iterations = 0
-    for iterations in range(max_iter + 1):  # noqa: B007  (the count is reported)
-        image, M, status, message, used, rel = period_map_jacobian(
-            model, x, t0, period_n * T, speed, monodromy, fd_rel_step
-        )
-        if not status.ok:
-            message = f"Newton iteration {iterations}: {message}"
-            break
-        r = image - x
-        residual = float(np.max(np.abs(r)))
-        if residual <= tol:
-            converged = True
-            break
-        if iterations == max_iter:
-            message = f"no convergence in {max_iter} Newton iterations (residual {residual:.3g})"
-            break
-        try:
-            dx = np.linalg.solve(M - np.eye(n), -r)
-        except np.linalg.LinAlgError:
-            message = "singular M - I (a multiplier at +1): Newton step undefined"
-            break
-        x = x + dx
     if status.ok and np.all(np.isfinite(M)):
         mu = _sorted_multipliers(M)
         mu_max = float(np.abs(mu[0]))
@@ -270,6 +336,129 @@ def shoot_orbit(
         tol=float(tol),
         status=status,
         message=message,
+    )
+
+
+@dataclass(frozen=True)
+class _NewtonRun:
+    """Outcome of one damped-Newton run (see :func:`shoot_orbit`)."""
+
+    x: np.ndarray
+    jacobian: np.ndarray
+    status: Status
+    method: str
+    rel_step: float
+    residual: float
+    converged: bool
+    iterations: int
+    message: str
+
+
+def _newton(
+    x0: np.ndarray,
+    model: Model,
+    t0: float,
+    duration: float,
+    speed: float,
+    tol: float,
+    max_iter: int,
+    monodromy: str,
+    fd_rel_step: float | None,
+    max_backtracks: int,
+) -> _NewtonRun:
+    """Damped Newton on ``P^n(x) - x`` from ``x0`` (the loop of :func:`shoot_orbit`)."""
+    x = np.array(x0, dtype=float)
+    n = x.size
+    image, M, status, flow_msg, used, rel = period_map_jacobian(model, x, t0, duration, speed, monodromy, fd_rel_step)
+    if not status.ok:
+        return _NewtonRun(x, M, status, used, rel, math.inf, False, 0,
+                          f"Newton iteration 0: {_flow_message(status, flow_msg)}")
+    r = image - x
+    residual = float(np.max(np.abs(r)))
+    norm2 = float(np.linalg.norm(r))
+    message = ""
+    converged = False
+    iterations = 0
+    for iterations in range(max_iter + 1):  # noqa: B007  (the count is reported)
+        if residual <= newton_threshold(tol, x):
+            converged = True
+            break
+        if iterations == max_iter:
+            message = f"no convergence in {max_iter} Newton iterations (residual {residual:.3g})"
+            break
+        try:
+            dx = np.linalg.solve(M - np.eye(n), -r)
+        except np.linalg.LinAlgError:
+            message = f"Newton iteration {iterations}: singular M - I (a multiplier at +1): step undefined"
+            break
+        if not np.all(np.isfinite(dx)):
+            message = f"Newton iteration {iterations}: non-finite step (M - I numerically singular)"
+            break
+        step = _line_search(model, x, dx, norm2, t0, duration, speed, monodromy, fd_rel_step, max_backtracks)
+        if step.failure:
+            message = f"Newton iteration {iterations + 1}: {step.failure} (residual {residual:.3g})"
+            break
+        x, image, M, used, rel = step.x, step.image, step.jacobian, step.method, step.rel_step
+        r = image - x
+        residual = float(np.max(np.abs(r)))
+        norm2 = float(np.linalg.norm(r))
+    return _NewtonRun(x, M, status, used, rel, residual, converged, iterations, message)
+
+
+@dataclass(frozen=True)
+class _Step:
+    """An accepted damped-Newton step (``failure`` empty) or why none was found."""
+
+    x: np.ndarray
+    image: np.ndarray
+    jacobian: np.ndarray
+    method: str
+    rel_step: float
+    failure: str = ""
+
+
+def _line_search(
+    model: Model,
+    x: np.ndarray,
+    dx: np.ndarray,
+    norm2: float,
+    t0: float,
+    duration: float,
+    speed: float,
+    monodromy: str,
+    fd_rel_step: float | None,
+    max_backtracks: int,
+) -> _Step:
+    """Backtracking on ``||F||_2`` along the Newton direction (see :func:`shoot_orbit`)."""
+    lam = 1.0
+    last = ""
+    for k in range(max_backtracks + 1):
+        trial = x + lam * dx
+        if k == 0:
+            image, jac, st, msg, used, rel = period_map_jacobian(
+                model, trial, t0, duration, speed, monodromy, fd_rel_step
+            )
+        else:
+            res = model.flow(trial[None, :], t0, duration, speed)
+            image, st, msg = np.asarray(res.y, dtype=float)[0], res.status, res.message
+        if st.ok:
+            new_norm2 = float(np.linalg.norm(image - trial))
+            if new_norm2 <= (1.0 - ARMIJO_C * lam) * norm2:
+                if k > 0:
+                    image, jac, st, msg, used, rel = period_map_jacobian(
+                        model, trial, t0, duration, speed, monodromy, fd_rel_step
+                    )
+                    if not st.ok:
+                        return _Step(x, x, x, "", 0.0, f"Jacobian at the accepted point: {_flow_message(st, msg)}")
+                return _Step(trial, image, jac, used, rel)
+            last = f"residual not reduced ({new_norm2:.3g} >= {norm2:.3g})"
+        else:
+            last = _flow_message(st, msg)
+        lam *= 0.5
+    return _Step(
+        x, x, x, "", 0.0,
+        f"line search failed: no step down to 2^-{max_backtracks} of the Newton step reduced the residual "
+        f"(last try: {last})",
     )
 
 
