@@ -39,6 +39,7 @@ through -1 (period doubling), real through +1 (fold/pitchfork), complex pair
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -647,3 +648,95 @@ def continue_orbits(
         status=failed[0] if failed else Status.SUCCESS,
         message="; ".join(notes),
     )
+
+
+#: Labels of the crossing kinds by the multiplier that crossed (the issue's "+1 / -1 / complex pair").
+CROSSING_LABELS = {"fold": "+1", "period_doubling": "-1", "neimark_sacker": "complex pair", "unknown": "unknown"}
+
+
+@dataclass(frozen=True)
+class BifurcationBracket:
+    """Two neighbouring converged orbits of a branch whose count of ``|mu| > 1`` differs.
+
+    Attributes
+    ----------
+    speed_low, speed_high : float
+        The bracketing speeds [m/s], ``speed_low < speed_high``.
+    index_low, index_high : int
+        Positions of the two orbits in the sequence given to :func:`bracket_bifurcations`.
+    kind : str
+        ``"fold"`` (real multiplier through +1), ``"period_doubling"`` (through -1),
+        ``"neimark_sacker"`` (complex pair) or ``"unknown"``; see :data:`CROSSING_LABELS`.
+    multiplier_re, multiplier_im : float
+        The crossing multiplier: the smallest ``|mu| > 1`` at the end with more of them.
+    n_outside_low, n_outside_high : int
+        Number of ``|mu| > 1`` at each end.
+    period_n : int
+    skipped : int
+        Speeds between the two whose shooting did not converge (0 for true neighbours).
+    """
+
+    speed_low: float
+    speed_high: float
+    index_low: int
+    index_high: int
+    kind: str
+    multiplier_re: float
+    multiplier_im: float
+    n_outside_low: int
+    n_outside_high: int
+    period_n: int
+    skipped: int
+
+    @property
+    def label(self) -> str:
+        return CROSSING_LABELS[self.kind]
+
+
+def bracket_bifurcations(orbits: Sequence[OrbitResult]) -> tuple[BifurcationBracket, ...]:
+    """Bracket bifurcations along a branch of stored orbits (pure: no integration).
+
+    The orbits are ordered by speed; those that did not converge (or have
+    non-finite multipliers) are passed over, and a bracket spanning them says
+    how many in ``skipped``. Between neighbouring converged orbits whose
+    number of multipliers outside the unit circle differs, the crossing is
+    classified from the multipliers at the end with more of them outside
+    (:func:`_classify_crossing`). :func:`locate_bifurcation` then narrows a
+    bracket by bisection.
+
+    Parameters
+    ----------
+    orbits : sequence of OrbitResult
+        One branch (one period ``n``), at distinct speeds, in any order.
+
+    Returns
+    -------
+    tuple of BifurcationBracket
+        In increasing speed.
+    """
+    periods = {o.period_n for o in orbits}
+    if len(periods) > 1:
+        raise ValueError(f"orbits: expected one branch (one period_n), got periods {sorted(periods)}")
+    order = sorted(range(len(orbits)), key=lambda i: orbits[i].speed)
+    brackets: list[BifurcationBracket] = []
+    previous: int | None = None
+    skipped = 0
+    for i in order:
+        o = orbits[i]
+        if not (o.converged and o.status.ok and np.all(np.isfinite(o.multipliers))):
+            skipped += previous is not None
+            continue
+        if previous is not None:
+            p = orbits[previous]
+            n_low, n_high = n_outside(p.multipliers), n_outside(o.multipliers)
+            if n_low != n_high:
+                kind, m = _classify_crossing(o if n_high > n_low else p)
+                brackets.append(
+                    BifurcationBracket(
+                        speed_low=p.speed, speed_high=o.speed, index_low=previous, index_high=i, kind=kind,
+                        multiplier_re=m.real, multiplier_im=m.imag, n_outside_low=n_low, n_outside_high=n_high,
+                        period_n=o.period_n, skipped=skipped,
+                    )
+                )
+        previous, skipped = i, 0
+    return tuple(brackets)

@@ -25,6 +25,7 @@ wagon); ``ok`` and ``failed`` entries are reused.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import dataclasses
 import multiprocessing
 import os
 import time
@@ -36,10 +37,15 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
+from comparison.orbits import BifurcationBracket, bracket_bifurcations
+from comparison.results import OrbitResult
 from comparison.store import CorruptEntryWarning, ResultStore, make_entry, utc_now
 from comparison.tasks import (
+    LOCATE_SPEED_TOL_M_S,
     BifurcationSettings,
+    LocateSettings,
     LyapunovSettings,
+    OrbitPoint,
     OrbitSettings,
     Task,
     TaskOutput,
@@ -382,3 +388,54 @@ def plan_speed_sweep(
         tasks += bif + [o for o in orb if o is not None]
     tasks += list(lyap_tasks.values())
     return points, unique_tasks(tasks)
+
+
+@dataclass(frozen=True)
+class LocatePlan:
+    """One bifurcation bracketed along a stored orbit chain and the ``locate`` task that narrows it.
+
+    Attributes
+    ----------
+    direction : str
+        The chain (as :attr:`SweepPoint.direction`).
+    bracket : BifurcationBracket
+        From the stored orbits (:func:`comparison.orbits.bracket_bifurcations`).
+    task : Task
+        The ``locate`` task at ``bracket.speed_low``, seeded by the stored orbit there.
+    """
+
+    direction: str
+    bracket: BifurcationBracket
+    task: Task
+
+
+def plan_locate_tasks(
+    points: Sequence[SweepPoint], store: ResultStore, *, speed_tol_m_s: float = LOCATE_SPEED_TOL_M_S
+) -> list[LocatePlan]:
+    """Bracket bifurcations along each chain's stored orbits and plan one ``locate`` task per bracket.
+
+    This is the second phase of ``sweep --orbits``: it reads the orbits the
+    first phase stored (absent or unreadable entries count as not converged),
+    so it is run after them. Each task is seeded by the stored orbit at the
+    bracket's low end and bisects to ``speed_tol_m_s`` [m/s].
+    """
+    plans: list[LocatePlan] = []
+    directions = list(dict.fromkeys(p.direction for p in points))
+    for direction in directions:
+        chain = [p.orbit for p in points if p.direction == direction and p.orbit is not None]
+        found: list[tuple[Task, OrbitResult]] = []
+        for task in chain:
+            entry = store.get(task.key)
+            if entry is None or entry.result is None:
+                continue
+            found.append((task, OrbitPoint.from_dict(entry.result).orbit))
+        if not found:
+            continue
+        for bracket in bracket_bifurcations([orbit for _, orbit in found]):
+            low_task = found[bracket.index_low][0]
+            settings = LocateSettings(
+                other_speed_m_s=bracket.speed_high, speed_tol_m_s=speed_tol_m_s, orbit=low_task.settings
+            )
+            locate = dataclasses.replace(low_task, analysis="locate", settings=settings, seed_from=low_task.key)
+            plans.append(LocatePlan(direction, bracket, locate))
+    return plans

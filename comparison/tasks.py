@@ -33,7 +33,7 @@ from typing import Any, ClassVar, Literal, Protocol
 import numpy as np
 
 from comparison.registry import build_model, check_engine_options
-from comparison.results import AnalysisResult, BruteForceResult, OrbitResult
+from comparison.results import AnalysisResult, BifurcationPoint, BruteForceResult, OrbitResult
 from wagon.model import Model, SolverSettings, Status, check_speed, m_s_to_kmh
 from wagon.parameters import WagonParameters
 
@@ -56,6 +56,7 @@ ANALYSES: dict[str, str] = {
     "bifurcation": "comparison.tasks:run_bifurcation",
     "orbit": "comparison.tasks:run_orbit",
     "lyapunov": "comparison.tasks:run_lyapunov",
+    "locate": "comparison.tasks:run_locate",
 }
 
 Direction = Literal["forward", "backward"]
@@ -440,8 +441,9 @@ def orbit_profile(model: Model, orbit: OrbitResult, samples_per_period: int) -> 
         q_static=eq.q,
         peak_to_peak=q.max(axis=0) - q.min(axis=0),
         max_rel_static=np.max(np.abs(q - eq.q), axis=0),
-        min_contact_force_n=float(forces.min()),
-        max_contact_force_n=float(forces.max()),
+        # a model without wheels (a toy period map) has no contact forces to take extremes of
+        min_contact_force_n=float(forces.min()) if forces.size else math.nan,
+        max_contact_force_n=float(forces.max()) if forces.size else math.nan,
         contact_loss_fraction=np.mean(forces <= 0.0, axis=0),
         status=Status.SUCCESS,
     )
@@ -649,3 +651,77 @@ def run_bifurcation(task: Task, seed: np.ndarray | None) -> TaskOutput:
             status, message = traj.status if not traj.status.ok else Status.SOLVER_FAILURE, f"contact: {traj.message}"
     point = BruteForcePoint(brute, loss, f_min, f_max, status, message)
     return TaskOutput(point, brute.end_state if status.ok else None)
+
+
+#: Default bisection tolerance of ``locate`` [m/s]: 0.01 km/h, finer than any speed the study reports.
+LOCATE_SPEED_TOL_M_S = 0.01 / 3.6
+
+
+@dataclass(frozen=True)
+class LocateSettings:
+    """Settings of the ``locate`` analysis: bisect a bifurcation bracket ``[task speed, other_speed_m_s]``.
+
+    Attributes
+    ----------
+    other_speed_m_s : float
+        The bracket's other end [m/s] (the task's own speed is the end whose stored orbit seeds it).
+    speed_tol_m_s : float
+        Width of the final bracket [m/s].
+    orbit : OrbitSettings
+        Shooting settings (those of the orbit tasks that found the bracket).
+    """
+
+    other_speed_m_s: float
+    speed_tol_m_s: float = LOCATE_SPEED_TOL_M_S
+    orbit: OrbitSettings = OrbitSettings()
+
+    def __post_init__(self) -> None:
+        check_speed(self.other_speed_m_s)
+        if not (self.speed_tol_m_s > 0.0 and math.isfinite(self.speed_tol_m_s)):
+            raise ValueError(f"speed_tol_m_s: expected a positive finite speed [m/s], got {self.speed_tol_m_s!r}")
+
+
+def run_locate(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """Locate the bifurcation between the task's speed and ``settings.other_speed_m_s`` by bisection.
+
+    Both ends are shot again from ``seed`` (the stored orbit at the task's
+    speed; without one, a transient from static equilibrium), then
+    :func:`comparison.orbits.locate_bifurcation` bisects. When an end does
+    not converge, or the two ends have the same count of ``|mu| > 1`` (the
+    bracket was not one with these settings), the result says so with a
+    non-success status and ``kind = "unknown"``.
+    """
+    from comparison import orbits
+
+    s: LocateSettings = task.settings
+    o = s.orbit
+    model = task.build_model()
+    if seed is None:
+        seed, status, message = orbits.seed_from_static(model, task.speed_m_s, o.seed_transient_periods)
+        if not status.ok:
+            return TaskOutput(_unlocated(task, status, f"seed transient: {message}"))
+    shoot = dict(period_n=o.period_n, tol=o.tol, max_iter=o.max_iter, monodromy=o.monodromy)
+    start = orbits.shoot_orbit(model, task.speed_m_s, seed, **shoot)
+    other = orbits.shoot_orbit(model, s.other_speed_m_s, start.poincare_state if start.converged else seed, **shoot)
+    for end in (start, other):
+        if not end.converged:
+            status = end.status if not end.status.ok else Status.SOLVER_FAILURE
+            return TaskOutput(_unlocated(task, status, f"bracket end {end.speed:.6g} m/s: {end.message}"))
+    if orbits.n_outside(start.multipliers) == orbits.n_outside(other.multipliers):
+        return TaskOutput(
+            _unlocated(task, Status.SOLVER_FAILURE, "no bracket: both ends have the same number of |mu| > 1")
+        )
+    point = orbits.locate_bifurcation(
+        model, start, other, speed_tol=s.speed_tol_m_s, tol=o.tol, max_iter=o.max_iter, monodromy=o.monodromy
+    )
+    return TaskOutput(point)
+
+
+def _unlocated(task: Task, status: Status, message: str) -> BifurcationPoint:
+    s: LocateSettings = task.settings
+    lo, hi = sorted((task.speed_m_s, s.other_speed_m_s))
+    return BifurcationPoint(
+        kind="unknown", speed=math.nan, speed_low=lo, speed_high=hi, speed_tol=s.speed_tol_m_s,
+        multiplier_re=math.nan, multiplier_im=math.nan, n_outside_low=-1, n_outside_high=-1,
+        period_n=s.orbit.period_n, converged=False, status=status, message=message,
+    )

@@ -9,6 +9,7 @@ equilibrium unless a field says otherwise; exponents in 1/s.
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 import sys
 import warnings
@@ -18,8 +19,9 @@ from typing import Any
 import numpy as np
 
 from comparison.export import write_poincare_csv, write_summary_csv
+from comparison.results import BifurcationPoint
 from comparison.store import CorruptEntryWarning, ResultStore
-from comparison.sweep import CONTINUATIONS, default_workers, plan_speed_sweep, run_tasks
+from comparison.sweep import CONTINUATIONS, LocatePlan, default_workers, plan_locate_tasks, plan_speed_sweep, run_tasks
 from comparison.tasks import (
     LYAPUNOV_METHODS,
     PROFILE_SAMPLES_PER_PERIOD,
@@ -40,7 +42,7 @@ from reports.cli_common import (
     parse_speed_range,
     print_json,
 )
-from wagon.model import TangentModel, dof_names, kmh_to_m_s, state_names
+from wagon.model import TangentModel, dof_names, kmh_to_m_s, m_s_to_kmh, state_names
 
 #: Millimetres per metre and milliradians per radian: the report's units for displacement and pitch.
 MM_PER_M = 1.0e3
@@ -378,6 +380,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         report = run_tasks(tasks, store, workers=workers, progress=not args.no_progress)
         n_rows = write_poincare_csv(out / "poincare.csv", points, store)
         write_summary_csv(out / "summary.csv", points, store)
+        located: list[LocatePlan] = []
+        locate_report = None
+        if orbit is not None and not report.interrupted:
+            # second phase: bracket bifurcations along the stored orbit chains, then bisect each bracket
+            located = plan_locate_tasks(points, store)
+            if located:
+                locate_report = run_tasks(
+                    [p.task for p in located], store, workers=workers, progress=not args.no_progress
+                )
+            write_bifurcations_csv(out / "bifurcations.csv", located, store)
     for w in caught:
         if issubclass(w.category, CorruptEntryWarning):
             print(f"warning: {w.message}", file=sys.stderr)
@@ -386,7 +398,87 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         f"({len(speeds_kmh)} speeds): {report.one_line()}; {n_rows} Poincare rows -> {out / 'poincare.csv'}, "
         f"{out / 'summary.csv'}"
     )
-    if report.interrupted:
+    if orbit is not None and not report.interrupted:
+        rows = bifurcation_rows(located, store)
+        print(f"bifurcations along the orbit chains: {len(rows)} -> {out / 'bifurcations.csv'}")
+        for row in rows:
+            print("  " + bifurcation_line(row))
+    interrupted = report.interrupted or (locate_report is not None and locate_report.interrupted)
+    if interrupted:
         print("interrupted: every finished point is stored; rerun the same command to resume", file=sys.stderr)
         return 130
-    return 0 if not report.failures else 1
+    failures = report.failures or (locate_report is not None and locate_report.failures)
+    return 0 if not failures else 1
+
+
+#: Columns of ``bifurcations.csv`` (speeds in km/h).
+BIFURCATION_COLUMNS = (
+    "direction",
+    "kind",
+    "crossing",
+    "bracket_low_kmh",
+    "bracket_high_kmh",
+    "speed_kmh",
+    "located_low_kmh",
+    "located_high_kmh",
+    "multiplier_re",
+    "multiplier_im",
+    "n_outside_low",
+    "n_outside_high",
+    "located",
+    "status",
+    "message",
+)
+
+
+def bifurcation_rows(plans: list[LocatePlan], store: ResultStore) -> list[dict[str, Any]]:
+    """One row per bracketed bifurcation: the grid bracket and, when located, the bisected speed (km/h)."""
+    from comparison.orbits import CROSSING_LABELS
+
+    rows = []
+    for plan in plans:
+        b = plan.bracket
+        entry = store.get(plan.task.key)
+        point = BifurcationPoint.from_dict(entry.result) if entry is not None and entry.result is not None else None
+        ok = point is not None and entry.ok and point.converged
+        kind = point.kind if ok else b.kind
+        rows.append(
+            {
+                "direction": plan.direction,
+                "kind": kind,
+                "crossing": CROSSING_LABELS.get(kind, kind),
+                "bracket_low_kmh": m_s_to_kmh(b.speed_low),
+                "bracket_high_kmh": m_s_to_kmh(b.speed_high),
+                "speed_kmh": m_s_to_kmh(point.speed) if ok else math.nan,
+                "located_low_kmh": m_s_to_kmh(point.speed_low) if ok else math.nan,
+                "located_high_kmh": m_s_to_kmh(point.speed_high) if ok else math.nan,
+                "multiplier_re": point.multiplier_re if ok else b.multiplier_re,
+                "multiplier_im": point.multiplier_im if ok else b.multiplier_im,
+                "n_outside_low": b.n_outside_low,
+                "n_outside_high": b.n_outside_high,
+                "located": bool(ok),
+                "status": entry.status if entry is not None else "missing",
+                "message": (entry.message if entry is not None else "locate task not stored"),
+            }
+        )
+    return rows
+
+
+def bifurcation_line(row: dict[str, Any]) -> str:
+    where = f"at {row['speed_kmh']:.4f} km/h" if row["located"] else "not located"
+    return (
+        f"{row['direction']}: {row['kind']} (multiplier {row['crossing']}) in "
+        f"[{row['bracket_low_kmh']:g}, {row['bracket_high_kmh']:g}] km/h, {where}"
+        + (f" ({row['message']})" if row["message"] else "")
+    )
+
+
+def write_bifurcations_csv(path: Path, plans: list[LocatePlan], store: ResultStore) -> int:
+    """Write :data:`BIFURCATION_COLUMNS` for every bracket (header only when there is none); returns the rows."""
+    rows = bifurcation_rows(plans, store)
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=BIFURCATION_COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ("" if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()})
+    return len(rows)
