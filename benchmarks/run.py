@@ -9,6 +9,7 @@ the others still run.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import multiprocessing
 import sys
 import time
@@ -24,17 +25,17 @@ from benchmarks.core import (
     report_dict,
     write_json,
 )
-from benchmarks.workloads import SCALES, WORKLOADS
+from benchmarks.workloads import SCALES, WORKLOADS, Scale
 
 DEFAULT_OUT = "benchmarks.json"
 
 
-def run_workload(number: int, scale_name: str) -> WorkloadOutcome:
+def run_workload(number: int, scale: Scale) -> WorkloadOutcome:
     """Run workload ``number`` in this process (top level, so a spawned process can import it)."""
     name, fn = WORKLOADS[number]
     t0 = time.perf_counter()
     try:
-        rows = tuple(fn(SCALES[scale_name]))
+        rows = tuple(fn(scale))
     except Exception as exc:  # noqa: BLE001 - a failed workload is reported in the table, the others go on
         last = traceback.extract_tb(exc.__traceback__)[-1]
         rows = (
@@ -46,16 +47,16 @@ def run_workload(number: int, scale_name: str) -> WorkloadOutcome:
                            memory=PeakMemory.now())
 
 
-def _child(number: int, scale_name: str, conn) -> None:
-    conn.send(run_workload(number, scale_name))
+def _child(number: int, scale: Scale, conn) -> None:
+    conn.send(run_workload(number, scale))
     conn.close()
 
 
-def run_isolated(number: int, scale_name: str) -> WorkloadOutcome:
+def run_isolated(number: int, scale: Scale) -> WorkloadOutcome:
     """:func:`run_workload` in a fresh spawned process (its own peak memory)."""
     context = multiprocessing.get_context("spawn")
     receive, send = context.Pipe(duplex=False)
-    proc = context.Process(target=_child, args=(number, scale_name, send))
+    proc = context.Process(target=_child, args=(number, scale, send))
     proc.start()
     send.close()
     try:
@@ -90,12 +91,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"run only these workloads (of {', '.join(map(str, WORKLOADS))})")
     parser.add_argument("--out", default=DEFAULT_OUT, metavar="FILE.json",
                         help=f"where the JSON is written (default {DEFAULT_OUT})")
+    parser.add_argument("--report-timeout", type=float, default=None, metavar="S",
+                        help="stop each 'wagon-study report' run of workload 6 after S seconds and report it as "
+                        "not available (default 900)")
     parser.add_argument("--in-process", action="store_true",
                         help="run the workloads in this process (peak memory then accumulates across workloads)")
 
 
 def run(args: argparse.Namespace) -> int:
-    scale = "smoke" if args.smoke else "full"
+    scale_name = "smoke" if args.smoke else "full"
+    scale = SCALES[scale_name]
+    if args.report_timeout is not None:
+        scale = dataclasses.replace(scale, report_timeout_s=float(args.report_timeout))
     numbers = args.only or list(WORKLOADS)
     outcomes: list[WorkloadOutcome] = []
     for number in numbers:
@@ -107,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     print()
     print(format_notes(outcomes))
     command = " ".join(["python -m benchmarks", *sys.argv[1:]]) if sys.argv else "python -m benchmarks"
-    path = write_json(args.out, report_dict(outcomes, scale=scale, command=command))
+    path = write_json(args.out, report_dict(outcomes, scale=scale_name, command=command))
     print(f"\nwritten: {Path(path)}")
     return 0
 

@@ -68,6 +68,8 @@ class Scale:
         Speeds of the 1- vs 2-worker sweep (workload 5).
     report : bool
         Run workload 6 (``wagon-study report``).
+    report_timeout_s : float
+        Longest one ``wagon-study report`` run may take before it is stopped and reported as such [s].
     """
 
     name: str
@@ -83,6 +85,7 @@ class Scale:
     lyapunov_periods_exudyn: int
     parallel_speeds: int
     report: bool
+    report_timeout_s: float = 900.0
 
 
 #: 261 speeds 40, 41, ..., 300 km/h (the paper's diagram).
@@ -418,23 +421,19 @@ def report_available() -> bool:
     return importlib.util.find_spec("reports.cli_report") is not None
 
 
-def _report_store_option() -> str | None:
-    """The option of ``wagon-study report`` that names the result store, read from its help."""
-    out = subprocess.run([sys.executable, "-m", "reports.cli", "report", "--help"], capture_output=True, text=True,
-                         check=False)
-    for option in ("--store", "--results", "--store-dir"):
-        if option in out.stdout:
-            return option
-    return None
-
-
-def _time_report(extra: list[str], cwd: Path) -> tuple[float | None, str]:
+def _time_report(extra: list[str], cwd: Path, timeout_s: float) -> tuple[float | None, str]:
+    """Wall time [s] of one ``wagon-study report`` subprocess, or ``None`` and why."""
+    command = [sys.executable, "-m", "reports.cli", "report", "--no-progress", "--workers", "2", *extra]
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "reports.cli", "report", *extra], cwd=cwd, capture_output=True,
-                          text=True, check=False)
+    try:
+        proc = subprocess.run(command, cwd=cwd, capture_output=True, text=True, check=False,
+                              timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        return None, f"not available: stopped after {timeout_s:g} s (--report-timeout)"
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        return None, f"exit {proc.returncode}: {proc.stderr.strip().splitlines()[-1:] or ''}"
+        last = (proc.stderr.strip().splitlines() or [""])[-1]
+        return None, f"exit {proc.returncode}: {last}"
     return wall, ""
 
 
@@ -448,25 +447,24 @@ def workload_report(scale: Scale) -> list[Row]:
                else "not available: reports.cli_report (wagon-study report) does not exist in this checkout")
         return [Row(workload=w, unit="s", baseline=None, baseline_label="", ours=None, ours_label="wagon-study report",
                     ratio=None, ratio_meaning="", target=t, notes=why) for w, t in names]
-    option = _report_store_option()
     rows = []
     with tempfile.TemporaryDirectory(prefix="wagon-bench-report-") as tmp:
-        for quick in (True, False):
-            flag = ["--quick"] if quick else []
-            store = Path(tmp) / ("quick" if quick else "default")
-            extra = flag + ([option, str(store)] if option else [])
-            cwd = Path(tmp) / ("cwd-quick" if quick else "cwd-default")
-            cwd.mkdir()
-            first, err1 = _time_report(extra, cwd)
-            second, err2 = _time_report(extra, cwd)
-            where = f"store {option} <tmp>" if option else "its default store under a fresh working directory"
-            for (w, t), value, err, kind in zip(
-                names[0:2] if quick else names[2:4], (first, second), (err1, err2), ("empty", "full"), strict=True
-            ):
+        for quick, pair in ((True, names[0:2]), (False, names[2:4])):
+            out = Path(tmp) / ("quick" if quick else "default")
+            extra = (["--quick"] if quick else []) + ["--out", str(out)]
+            for (w, t), kind in zip(pair, ("empty", "full"), strict=True):
+                if kind == "full" and rows[-1].ours is None:
+                    value, err = None, "not available: the empty-store run did not finish"
+                else:
+                    value, err = _time_report(extra, Path(tmp), scale.report_timeout_s)
+                flag = " --quick" if quick else ""
+                what = "first run: computes every task" if kind == "empty" else "second run: reuses every stored " \
+                    "result and renders again"
                 rows.append(Row(workload=w, unit="s", baseline=None, baseline_label="", ours=value,
-                                ours_label=f"wagon-study report{' --quick' if quick else ''} ({kind} store)",
+                                ours_label=f"wagon-study report{flag} ({kind} store)",
                                 ratio=None, ratio_meaning="", target=t,
-                                notes=f"Subprocess wall time, {where}. {err}".strip()))
+                                notes=f"Subprocess wall time of 'wagon-study report{flag} --workers 2 --no-progress "
+                                      f"--out <tmp>', {what}. {err}".strip()))
     return rows
 
 
