@@ -9,6 +9,9 @@ Every metric compares a variant under test with a baseline (see
 * **modelling** -- ``reference/exact`` against ``reference/paper``: the effect of
   the paper's small-angle kinematics (DESIGN.md 1.5), O(theta^2) with a static
   car-body pitch of about 0.011 rad.
+* **method** -- ``reference/exact`` Floquet multipliers by central differences
+  (Exudyn's method, same relative step) against the exact tangent: the
+  finite-difference error, kept out of the engine error.
 
 Each :class:`Metric` states its value, its tolerance, its unit and a verdict
 (``pass`` when ``value <= tolerance``, ``fail`` otherwise, ``missing`` when a
@@ -30,6 +33,7 @@ from comparison.results import BruteForceResult, LyapunovResult, OrbitResult, Re
 from comparison.store import ResultStore
 from comparison.study import (
     COMPARISONS,
+    REF_EXACT,
     REF_PAPER,
     PlannedTask,
     RosensteinPair,
@@ -55,10 +59,19 @@ ENGINE_TOL = {
     "time_history": 1.0e-6,
     "poincare": 1.0e-6,
     "orbit": 1.0e-6,
-    # Exudyn's monodromy is by central differences (rel. step 1e-6, comparison.orbits.FD_REL_STEP):
-    # truncation ~h^2 and round-off ~eps/h put its entries within ~1e-8..1e-6 of the exact tangent
-    "floquet": 1.0e-5,
+    # Exudyn FD-central vs reference FD-central with the same relative step (comparison.orbits.FD_REL_STEP):
+    # the FD truncation error is the same for both and cancels; what is left is the engines' trajectory
+    # difference, smooth in the state (differentiated: ~1e-11 like the time histories) plus round-off
+    # ~sqrt(N) eps / h_rel ~ 60 * 2.2e-16 / 1e-6 ~ 1e-8 (N ~ 4000 steps per period); 1e-6 leaves 100x margin.
+    "floquet": 1.0e-6,
 }
+
+#: FD method error: central differences vs the exact tangent on the same (reference/exact) orbit.
+#: Truncation O(h^2) and round-off O(eps / h) with h = 1e-6 of the state's scale (comparison.orbits:
+#: FD_REL_STEP, FD_MIN_SCALE) put the monodromy entries within ~1e-8..1e-6 of the exact ones on these
+#: smooth orbits; the Hertz contact's curvature (F ~ delta^1.5) raises truncation, so 1e-5 bounds the
+#: method's error on the multipliers without hiding an error of the tangent itself (~1e-3 or more).
+METHOD_TOL = {"floquet": 1.0e-5}
 
 #: Modelling tolerances: "the small-angle simplification changes the result by less than 1 %"
 #: (of the range, or absolutely for multipliers and damping ratios) -- the question a user asks.
@@ -131,7 +144,7 @@ def verdict_of(value: float, tolerance: float) -> str:
 
 
 def _tol(comparison: str, key: str) -> float:
-    return (ENGINE_TOL if comparison == "engine" else MODELLING_TOL)[key]
+    return {"engine": ENGINE_TOL, "modelling": MODELLING_TOL, "method": METHOD_TOL}[comparison][key]
 
 
 # -- reading results ------------------------------------------------------------------------------
@@ -237,12 +250,30 @@ def compute_metrics(plan: StudyPlan, store: ResultStore) -> list[Metric]:
     out: list[Metric] = []
     c = plan.config
     for case in c.cases:
-        for model in c.models:
+        for model in c.models_of(case.name):
+            variants = c.variants_of(case.name, model)
             for comparison, test, base in COMPARISONS:
-                if test.engine == "exudyn" and not c.runs_exudyn(case.name):
+                if test not in variants or base not in variants:
                     continue
                 out += _metrics_one(plan, store, case.name, model, comparison, test, base)
+            if plan.select(case=case.name, model=model, variant=REF_EXACT, role="orbit_fd"):
+                out += _fd_method_metrics(plan, store, case.name, model)
     return out
+
+
+def _fd_method_metrics(plan: StudyPlan, store: ResultStore, case: str, model: str) -> list[Metric]:
+    """Reference/exact multipliers by central differences against the exact tangent, per speed."""
+    rows = []
+    for p in plan.select(case=case, model=model, variant=REF_EXACT, role="orbit_fd"):
+        a = orbit_of(store, p)
+        b = orbit_of(store, plan.find(case, model, REF_EXACT, "orbit", p.speed_kmh))
+        value = match_multipliers(a.orbit.multipliers, b.orbit.multipliers) if a and b else math.nan
+        tol = METHOD_TOL["floquet"]
+        rows.append(Metric(case, model, "method", "floquet", "max |d mu| (FD-central vs exact tangent, matched)",
+                           p.speed_kmh, float(value), tol, "-", verdict_of(value, tol),
+                           f"reference/exact, FD relative step {a.orbit.fd_rel_step:g}" if a else "task missing",
+                           "reference/exact (fd-central)", "reference/exact (tangent)"))
+    return rows
 
 
 def _metrics_one(
@@ -323,15 +354,20 @@ def _metrics_one(
         series[test.label].append((v, a.orbit if a else None))
         series[base.label].append((v, b.orbit if b else None))
         value, fl = nan, nan
+        # the engine's multipliers (central differences) against the reference's by the same method
+        fd_base = orbit_of(store, plan.find(case, model, base, "orbit_fd", v)) if test.engine == "exudyn" else b
         if a is not None and b is not None and b.profile is not None:
             n = len(names)
             value = relative_max_difference(
                 a.orbit.poincare_state[None, :n], b.orbit.poincare_state[None, :n], b.profile.peak_to_peak
             )
-            fl = match_multipliers(a.orbit.multipliers, b.orbit.multipliers)
+        if a is not None and fd_base is not None:
+            fl = match_multipliers(a.orbit.multipliers, fd_base.orbit.multipliers)
         add("orbit", "max |dx*| / range (section point of the period-1 orbit)", v, value,
             _tol(comparison, "orbit"), "of range")
-        add("floquet", "max |d mu| (Floquet multipliers, matched)", v, fl, _tol(comparison, "floquet"), "-")
+        add("floquet", "max |d mu| (Floquet multipliers, matched" + (", both FD-central)" if test.engine == "exudyn"
+                                                                     else ", both exact tangent)"),
+            v, fl, _tol(comparison, "floquet"), "-")
         la = mle_from_orbit(a.orbit) if a is not None else None
         lb = mle_from_orbit(b.orbit) if b is not None else None
         _add_mle(add, "floquet", v, la, lb)

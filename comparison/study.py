@@ -22,7 +22,12 @@ Roles (the analysis each task runs):
 ``orbit``       period-1 orbit by shooting with its Floquet multipliers, continued forward in speed
 ``lyap_tangent`` / ``lyap_benettin``  largest Lyapunov exponent of the whole system
 ``rosenstein``  the paper's per-coordinate reading (car body and bogie) (:func:`run_rosenstein`)
-``signals``     time history, phase plane, Poincaré section, spectrum (:func:`run_signals`)
+``signals``     time history, phase plane, Poincaré section, spectrum after the short transient from
+                static equilibrium (the paper's kind of figure; :func:`run_signals`)
+``signals_orbit`` the same from the converged shooting orbit's section state (seeded by the ``orbit``
+                task at that speed): the settled motion, the attractor
+``orbit_fd``    reference/exact period-1 orbit with a central-difference monodromy (the same method
+                and step as Exudyn's), so the Floquet engine error excludes the FD method error
 ``settling``    long run from static equilibrium: distance of the Poincaré points from the
                 shot orbit against time (:func:`run_settling`)
 
@@ -52,7 +57,7 @@ from comparison.tasks import (
     speed_chain,
     unique_tasks,
 )
-from wagon.model import Status, dof_names, kmh_to_m_s
+from wagon.model import SolverSettings, Status, dof_names, kmh_to_m_s
 from wagon.parameters import WagonParameters, load_preset
 
 # ---------------------------------------------------------------------------------------------
@@ -72,6 +77,12 @@ class Variant:
         return f"{self.engine}/{self.kinematics}"
 
 
+#: Each engine's own default integrator, stated so that every task's key records it:
+#: reference_ode's compiled RK4 (wagon.model.SolverSettings default) and Exudyn's RK44
+#: (mbs_models.solver.DEFAULT_SOLVER), both with fixed steps h <= 1e-4 s dividing T.
+REFERENCE_SOLVER = SolverSettings(method="rk4", max_step_s=1.0e-4)
+EXUDYN_SOLVER = SolverSettings(method="rk44", max_step_s=1.0e-4)
+
 REF_PAPER = Variant("reference", "paper")
 REF_EXACT = Variant("reference", "exact")
 EXUDYN = Variant("exudyn", "exact")
@@ -89,8 +100,13 @@ ROLES = (
     "lyap_benettin",
     "rosenstein",
     "signals",
+    "signals_orbit",
     "settling",
+    "orbit_fd",
 )
+
+#: Roles of a nonlinear case (contact loss, possible chaos): no paper figure set, no settling runs.
+NONLINEAR_ROLES = ("static", "bf_short", "bf_settled", "orbit", "orbit_fd", "lyap_tangent", "lyap_benettin")
 
 
 @dataclass(frozen=True)
@@ -176,6 +192,25 @@ class StudyConfig:
         Figure speeds Exudyn runs (signals, Benettin); None: all of ``figure_speeds_kmh``.
     exudyn_cases : tuple of str
         Cases Exudyn runs on (all by default).
+    signals_orbit : SignalsSettings
+        The attractor signals, started from the shot orbit's section state (transient 0 periods).
+    orbit_reference_fd : OrbitSettings
+        Reference/exact shooting with Exudyn's monodromy method (central differences), on the Exudyn grid.
+    solver_reference, solver_exudyn : SolverSettings
+        Each engine's integrator, recorded in every task's key (the engines' own defaults).
+    nonlinear_cases : tuple of str
+        Cases run with :data:`NONLINEAR_ROLES` (reference/exact and Exudyn only: contact loss and chaos
+        are questions about the wagon, not about the paper's kinematics).
+    nonlinear_grid_kmh, nonlinear_settled_speeds_kmh : tuple of float
+        Reference grid of a nonlinear case (short-transient brute force, shooting) and its settled columns.
+    nonlinear_exudyn_speeds_kmh : tuple of float
+        Exudyn speeds of a nonlinear case (brute force, shooting, Benettin; reference Benettin and FD orbit too).
+    nonlinear_lyapunov_speeds_kmh : tuple of float
+        Tangent-QR and Benettin speeds of a nonlinear case on the reference.
+    nonlinear_models : tuple of str or None
+        Models of the nonlinear cases (None: all of ``models``).
+    nonlinear_exudyn_models : tuple of str or None
+        Models Exudyn runs in the nonlinear cases (None: all of them).
 
     The per-coordinate Rosenstein reading runs on the reference only (both kinematics): it is the
     paper's method, not a check of the engine.
@@ -202,6 +237,17 @@ class StudyConfig:
     settling: SettlingSettings
     exudyn_figure_speeds_kmh: tuple[float, ...] | None = None
     exudyn_cases: tuple[str, ...] | None = None
+    signals_orbit: SignalsSettings = SignalsSettings(transient_periods=0)
+    orbit_reference_fd: OrbitSettings = OrbitSettings(monodromy="fd-central", profile_samples_per_period=64)
+    solver_reference: SolverSettings = REFERENCE_SOLVER
+    solver_exudyn: SolverSettings = EXUDYN_SOLVER
+    nonlinear_cases: tuple[str, ...] = ()
+    nonlinear_grid_kmh: tuple[float, ...] = ()
+    nonlinear_settled_speeds_kmh: tuple[float, ...] = ()
+    nonlinear_exudyn_speeds_kmh: tuple[float, ...] = ()
+    nonlinear_lyapunov_speeds_kmh: tuple[float, ...] = ()
+    nonlinear_models: tuple[str, ...] | None = None
+    nonlinear_exudyn_models: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         if not self.cases:
@@ -213,7 +259,8 @@ class StudyConfig:
             raise ValueError(f"models: expected quarter and/or half, got {self.models!r}")
         for field in (
             "grid_kmh", "exudyn_grid_kmh", "lyapunov_grid_kmh", "figure_speeds_kmh", "settled_speeds_kmh",
-            "exudyn_settled_speeds_kmh", "settling_speeds_kmh",
+            "exudyn_settled_speeds_kmh", "settling_speeds_kmh", "nonlinear_grid_kmh", "nonlinear_settled_speeds_kmh",
+            "nonlinear_exudyn_speeds_kmh", "nonlinear_lyapunov_speeds_kmh",
         ):
             speeds = getattr(self, field)
             for v in speeds:
@@ -229,6 +276,14 @@ class StudyConfig:
             raise ValueError("lyap_tangent must use method 'tangent' and lyap_benettin 'benettin'")
         if self.exudyn_cases is not None and not set(self.exudyn_cases) <= set(names):
             raise ValueError(f"exudyn_cases: {self.exudyn_cases!r} are not all among the cases {names}")
+        if not set(self.nonlinear_cases) <= set(names):
+            raise ValueError(f"nonlinear_cases: {self.nonlinear_cases!r} are not all among the cases {names}")
+        if self.nonlinear_models is not None and not set(self.nonlinear_models) <= set(self.models):
+            raise ValueError(f"nonlinear_models: {self.nonlinear_models!r} are not all among {self.models}")
+        if self.signals_orbit.transient_periods != 0:
+            raise ValueError("signals_orbit: the attractor signals start on the orbit (transient_periods 0)")
+        if self.orbit_reference_fd.monodromy != self.orbit_exudyn.monodromy:
+            raise ValueError("orbit_reference_fd: must use Exudyn's monodromy method (orbit_exudyn.monodromy)")
 
     def case(self, name: str) -> Case:
         for c in self.cases:
@@ -244,6 +299,39 @@ class StudyConfig:
     def runs_exudyn(self, case: str) -> bool:
         return self.exudyn_cases is None or case in self.exudyn_cases
 
+    def is_nonlinear(self, case: str) -> bool:
+        return case in self.nonlinear_cases
+
+    def models_of(self, case: str) -> tuple[str, ...]:
+        if self.is_nonlinear(case) and self.nonlinear_models is not None:
+            return self.nonlinear_models
+        return self.models
+
+    def variants_of(self, case: str, model: str | None = None) -> tuple[Variant, ...]:
+        """The variants a case (and model) runs: nonlinear cases leave out the paper kinematics."""
+        nl = self.is_nonlinear(case)
+        exu_models = self.nonlinear_exudyn_models if nl else None
+        return tuple(
+            v for v in VARIANTS
+            if (v.engine != "exudyn" or (self.runs_exudyn(case) and (
+                model is None or exu_models is None or model in exu_models)))
+            and not (nl and v == REF_PAPER)
+        )
+
+    def runs_exudyn_model(self, case: str, model: str) -> bool:
+        return EXUDYN in self.variants_of(case, model)
+
+    def grid_of(self, case: str, v: Variant) -> tuple[float, ...]:
+        """Short-transient brute-force and shooting speeds of a case and variant."""
+        if self.is_nonlinear(case):
+            if v.engine == "exudyn":
+                return self.nonlinear_exudyn_speeds_kmh
+            return self.nonlinear_grid_kmh or self.grid_kmh
+        return self.exudyn_grid_kmh if v.engine == "exudyn" else self.grid_kmh
+
+    def solver(self, v: Variant) -> SolverSettings:
+        return self.solver_exudyn if v.engine == "exudyn" else self.solver_reference
+
 
 def _grid(start: float, stop: float, step: float) -> tuple[float, ...]:
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
@@ -253,50 +341,74 @@ def _grid(start: float, stop: float, step: float) -> tuple[float, ...]:
 #: The paper's figure speeds (Figs. 5-10) [km/h].
 PAPER_FIGURE_SPEEDS_KMH = (70.0, 75.0, 85.0, 100.0, 110.0, 120.0)
 
-#: Cases of the report: the paper's preset and the nonlinear case with contact loss.
-REPORT_PRESETS = ("paper", "empty-wagon")
+#: Cases of the report: the paper's preset and the two nonlinear cases (the empty wagon at the printed
+#: depth, which keeps contact in the quarter model, and on a 30 mm irregularity: contact loss and chaos).
+REPORT_PRESETS = ("paper", "empty-wagon", "empty-wagon-large-irregularity")
+NONLINEAR_PRESETS = ("empty-wagon", "empty-wagon-large-irregularity")
 
 
 def default_config() -> StudyConfig:
-    """The embedded defaults of ``wagon-study report`` (sized for a few minutes on 2 cores)."""
+    """The embedded defaults of ``wagon-study report``: a few minutes on 2 cores.
+
+    Sized from measured per-task costs (2 workers, 2 cores; README's Quick-start states the wall
+    time): the reference costs ~0.3-0.5 us per step, Exudyn ~10-17 us per step and, for shooting,
+    2 n + 1 copies per Newton step, so Exudyn runs on coarse grids and on the quarter model only
+    in the nonlinear cases.
+    """
     grid = _grid(40.0, 300.0, 10.0)
     return StudyConfig(
         name="default",
         cases=tuple(Case(p, load_preset(p)) for p in REPORT_PRESETS),
         models=("quarter", "half"),
         grid_kmh=grid,
-        # Exudyn's shooting needs 2 n_dof + 1 copies per Newton step (central differences): ~20-35 s per
-        # half-model speed, so its grid is coarser than the reference's
-        exudyn_grid_kmh=(40.0, 70.0, 100.0, 120.0, 160.0, 200.0, 250.0, 300.0),
-        lyapunov_grid_kmh=(40.0, 60.0, 80.0, 100.0, 120.0, 160.0, 200.0, 250.0, 300.0),
+        # Exudyn's half-model shooting costs ~25-60 s per speed (41 copies per Newton step)
+        exudyn_grid_kmh=(60.0, 100.0, 120.0, 160.0, 200.0, 250.0),
+        lyapunov_grid_kmh=(60.0, 100.0, 160.0, 250.0),
         figure_speeds_kmh=PAPER_FIGURE_SPEEDS_KMH,
-        settled_speeds_kmh=PAPER_FIGURE_SPEEDS_KMH,
-        exudyn_settled_speeds_kmh=(100.0,),
+        exudyn_figure_speeds_kmh=(75.0, 100.0, 120.0),
+        settled_speeds_kmh=(70.0, 85.0, 100.0, 120.0),
+        # an Exudyn settled column needs ~4000 periods (|mu|max ~ 0.999 per period to 1 %): ~3-4 min each
+        exudyn_settled_speeds_kmh=(),
         settling_speeds_kmh=(100.0,),
+        exudyn_cases=("paper", "empty-wagon-large-irregularity"),
+        nonlinear_cases=NONLINEAR_PRESETS,
+        nonlinear_grid_kmh=_grid(40.0, 300.0, 20.0),
+        nonlinear_settled_speeds_kmh=(60.0, 100.0, 140.0, 160.0, 180.0, 200.0, 260.0),
+        # inside (60, 160-200 km/h: contact loss, spread Poincaré sets in the quarter model) and outside
+        nonlinear_exudyn_speeds_kmh=(60.0, 100.0, 160.0, 180.0, 260.0),
+        nonlinear_lyapunov_speeds_kmh=(60.0, 100.0, 160.0, 180.0, 260.0),
+        nonlinear_exudyn_models=("quarter",),
         bf_short=BifurcationSettings(mode="fixed", transient_periods=100, n_samples=30, samples_per_period=32),
         # settled to 1 % of the motion's size: a diagram cannot show finer spread; the cap bounds the cost
+        # (|mu|max ~ 0.9988 per period at 100 km/h: 1 % takes ~3800 periods)
         bf_settled=BifurcationSettings(
             mode="settled", transient_periods=100, n_samples=30, samples_per_period=32, settle_tol=1.0e-2,
-            max_transient_periods=6000, settle_chunk_periods=100, contact=False,
+            max_transient_periods=4000, settle_chunk_periods=100, contact=False,
         ),
         orbit_reference=OrbitSettings(profile_samples_per_period=200),
         # Exudyn has no exact tangent: central differences (forward ones were measured to differ from the
         # reference's exact tangent by ~6e-4 in |mu|, too coarse to check an engine)
         orbit_exudyn=OrbitSettings(monodromy="fd-central", profile_samples_per_period=200),
-        lyap_tangent=LyapunovSettings(method="tangent", transient_periods=100, n_periods=300, n_blocks=6),
-        lyap_benettin=LyapunovSettings(method="benettin", transient_periods=100, n_periods=300, n_blocks=6),
-        rosenstein=RosensteinSettings(),
+        orbit_reference_fd=OrbitSettings(monodromy="fd-central", profile_samples_per_period=64),
+        lyap_tangent=LyapunovSettings(method="tangent", transient_periods=50, n_periods=150, n_blocks=6),
+        lyap_benettin=LyapunovSettings(method="benettin", transient_periods=50, n_periods=150, n_blocks=6),
+        rosenstein=RosensteinSettings(transient_periods=50, n_periods=100),
         signals=SignalsSettings(),
         settling=SettlingSettings(duration_s=3000.0),
     )
 
 
 def quick_config() -> StudyConfig:
-    """``report --quick``: the same study on coarser grids and shorter runs (about a minute)."""
+    """``report --quick``: the same study on coarser grids and shorter runs (about a minute).
+
+    Only the 30 mm nonlinear case (the contact-loss case); the empty wagon at 11.2 mm is in the default.
+    """
     base = default_config()
     return dataclasses.replace(
         base,
         name="quick",
+        cases=tuple(c for c in base.cases if c.name != "empty-wagon"),
+        nonlinear_cases=("empty-wagon-large-irregularity",),
         grid_kmh=(60.0, 75.0, 85.0, 100.0, 120.0),
         exudyn_grid_kmh=(100.0,),
         lyapunov_grid_kmh=(100.0,),
@@ -305,14 +417,21 @@ def quick_config() -> StudyConfig:
         settled_speeds_kmh=(100.0,),
         exudyn_settled_speeds_kmh=(),
         settling_speeds_kmh=(100.0,),
+        nonlinear_grid_kmh=(60.0, 100.0, 170.0, 200.0),
+        nonlinear_settled_speeds_kmh=(170.0,),
+        nonlinear_exudyn_speeds_kmh=(170.0,),
+        nonlinear_lyapunov_speeds_kmh=(170.0,),
+        nonlinear_models=("quarter",),
         bf_short=dataclasses.replace(base.bf_short, transient_periods=50, n_samples=12),
         bf_settled=dataclasses.replace(base.bf_settled, transient_periods=50, n_samples=12, max_transient_periods=800),
         orbit_reference=OrbitSettings(profile_samples_per_period=64),
         orbit_exudyn=OrbitSettings(monodromy="fd-central", profile_samples_per_period=64),
+        orbit_reference_fd=OrbitSettings(monodromy="fd-central", profile_samples_per_period=64),
         lyap_tangent=dataclasses.replace(base.lyap_tangent, transient_periods=30, n_periods=60),
         lyap_benettin=dataclasses.replace(base.lyap_benettin, transient_periods=20, n_periods=40),
         rosenstein=RosensteinSettings(transient_periods=30, n_periods=40),
         signals=SignalsSettings(transient_periods=20, n_periods=16, samples_per_period=32),
+        signals_orbit=SignalsSettings(transient_periods=0, n_periods=16, samples_per_period=32),
         settling=SettlingSettings(duration_s=400.0, max_points=300),
     )
 
@@ -329,12 +448,16 @@ def tiny_config() -> StudyConfig:
         lyapunov_grid_kmh=(100.0,),
         figure_speeds_kmh=(100.0,),
         exudyn_cases=("paper",),
+        nonlinear_grid_kmh=(170.0,),
+        nonlinear_exudyn_speeds_kmh=(170.0,),
+        nonlinear_lyapunov_speeds_kmh=(170.0,),
         bf_short=dataclasses.replace(q.bf_short, transient_periods=20, n_samples=8),
         bf_settled=dataclasses.replace(q.bf_settled, transient_periods=20, n_samples=8, max_transient_periods=200),
         lyap_tangent=dataclasses.replace(q.lyap_tangent, transient_periods=10, n_periods=30),
         lyap_benettin=dataclasses.replace(q.lyap_benettin, transient_periods=10, n_periods=30),
         rosenstein=RosensteinSettings(transient_periods=10, n_periods=30),
         signals=SignalsSettings(transient_periods=10, n_periods=8, samples_per_period=32),
+        signals_orbit=SignalsSettings(transient_periods=0, n_periods=8, samples_per_period=32),
         settling=SettlingSettings(duration_s=60.0, max_points=100),
     )
 
@@ -391,12 +514,18 @@ def run_static_modes(task: Task, seed: np.ndarray | None) -> TaskOutput:
 
 
 def run_signals(task: Task, seed: np.ndarray | None) -> TaskOutput:
-    """Signals at the task's speed from static equilibrium (every variant starts from its own)."""
+    """Signals at the task's speed from ``seed`` (a section state: the shot orbit's) or static equilibrium.
+
+    Unseeded, every variant starts from its own static equilibrium (the paper's figures). Seeded by an
+    ``orbit`` task, the record starts on the converged orbit: the settled motion. A seeded task whose
+    orbit did not converge gets no seed and starts from static equilibrium; the stored entry's
+    ``seed_used`` says which happened.
+    """
     from comparison.signals import compute_signals
 
     s: SignalsSettings = task.settings
     result = compute_signals(
-        task.build_model(), task.speed_m_s, None, transient_periods=s.transient_periods, n_periods=s.n_periods,
+        task.build_model(), task.speed_m_s, seed, transient_periods=s.transient_periods, n_periods=s.n_periods,
         samples_per_period=s.samples_per_period, window=s.window,
     )
     return TaskOutput(result, None)
@@ -530,7 +659,9 @@ ROLE_ANALYSIS = {
     "lyap_benettin": "lyapunov",
     "rosenstein": "comparison.study:run_rosenstein",
     "signals": "comparison.study:run_signals",
+    "signals_orbit": "comparison.study:run_signals",
     "settling": "comparison.study:run_settling",
+    "orbit_fd": "orbit",
 }
 
 #: Speed the speed-independent ``static`` task carries (any valid value; it is part of its key only).
@@ -583,30 +714,58 @@ class StudyPlan:
         return None
 
 
-def _task(case: Case, model: str, v: Variant, role: str, speed_kmh: float, settings) -> Task:
+def _task(
+    case: Case, model: str, v: Variant, role: str, speed_kmh: float, settings, solver: SolverSettings,
+    seed_from: str | None = None,
+) -> Task:
     return Task(
         engine=v.engine, model=model, kinematics=v.kinematics, params=case.params, speed_m_s=kmh_to_m_s(speed_kmh),
-        analysis=ROLE_ANALYSIS[role], settings=settings,
+        analysis=ROLE_ANALYSIS[role], settings=settings, solver=solver, seed_from=seed_from,
     )
 
 
 def plan_study(config: StudyConfig) -> StudyPlan:
     """Every task of ``config`` (pure: same config, same tasks and keys)."""
     items: list[PlannedTask] = []
+    c = config
 
     def add(case: Case, model: str, v: Variant, role: str, speeds: Sequence[float], settings) -> None:
         for s in speeds:
-            items.append(PlannedTask(case.name, model, v, role, float(s), _task(case, model, v, role, s, settings)))
+            items.append(PlannedTask(case.name, model, v, role, float(s),
+                                     _task(case, model, v, role, s, settings, c.solver(v))))
 
-    c = config
+    def chain(case: Case, model: str, v: Variant, role: str, speeds: Sequence[float], settings) -> dict[float, Task]:
+        # period-1 orbits continued forward along speed, each seeded by the previous stored orbit
+        speeds = sorted(set(float(s) for s in speeds))
+        tasks = speed_chain(
+            [kmh_to_m_s(s) for s in speeds], engine=v.engine, model=model, kinematics=v.kinematics,
+            params=case.params, analysis=ROLE_ANALYSIS[role], settings=settings, solver=c.solver(v),
+            direction="forward", seeded=True,
+        )
+        for s, t in zip(speeds, tasks, strict=True):
+            items.append(PlannedTask(case.name, model, v, role, s, t))
+        return dict(zip(speeds, tasks, strict=True))
+
     for case in c.cases:
-        variants = [v for v in VARIANTS if v.engine != "exudyn" or c.runs_exudyn(case.name)]
-        for model in c.models:
-            for v in variants:
+        nonlinear = c.is_nonlinear(case.name)
+        for model in c.models_of(case.name):
+            for v in c.variants_of(case.name, model):
                 exu = v.engine == "exudyn"
-                grid = c.exudyn_grid_kmh if exu else c.grid_kmh
+                grid = c.grid_of(case.name, v)
+                orbit_settings = c.orbit_exudyn if exu else c.orbit_reference
                 add(case, model, v, "static", (STATIC_PLACEHOLDER_KMH,), StaticSettings())
                 add(case, model, v, "bf_short", grid, c.bf_short)
+                if nonlinear:
+                    add(case, model, v, "bf_settled", () if exu else c.nonlinear_settled_speeds_kmh, c.bf_settled)
+                    lyap = c.nonlinear_exudyn_speeds_kmh if exu else sorted(
+                        set(c.nonlinear_lyapunov_speeds_kmh) | set(c.nonlinear_exudyn_speeds_kmh))
+                    add(case, model, v, "lyap_benettin", lyap, c.lyap_benettin)
+                    if not exu:
+                        add(case, model, v, "lyap_tangent", c.nonlinear_lyapunov_speeds_kmh, c.lyap_tangent)
+                        if c.runs_exudyn_model(case.name, model):
+                            chain(case, model, v, "orbit_fd", c.nonlinear_exudyn_speeds_kmh, c.orbit_reference_fd)
+                    chain(case, model, v, "orbit", grid, orbit_settings)
+                    continue
                 add(case, model, v, "bf_settled", c.exudyn_settled_speeds_kmh if exu else c.settled_speeds_kmh,
                     c.bf_settled)
                 add(case, model, v, "signals", c.figure_speeds(v), c.signals)
@@ -618,14 +777,13 @@ def plan_study(config: StudyConfig) -> StudyPlan:
                     add(case, model, v, "settling", c.settling_speeds_kmh, c.settling)
                 if not exu:
                     add(case, model, v, "lyap_tangent", c.lyapunov_grid_kmh, c.lyap_tangent)
-                # period-1 orbits continued forward along speed, each seeded by the previous stored orbit
-                chain = speed_chain(
-                    [kmh_to_m_s(s) for s in grid], engine=v.engine, model=model, kinematics=v.kinematics,
-                    params=case.params, analysis="orbit", settings=c.orbit_exudyn if exu else c.orbit_reference,
-                    direction="forward", seeded=True,
-                )
-                for s, t in zip(sorted(grid), chain, strict=True):
-                    items.append(PlannedTask(case.name, model, v, "orbit", float(s), t))
+                if v == REF_EXACT and c.runs_exudyn_model(case.name, model):
+                    chain(case, model, v, "orbit_fd", c.exudyn_grid_kmh, c.orbit_reference_fd)
+                # the figure speeds join the orbit chain: the attractor signals start on their orbit
+                orbits = chain(case, model, v, "orbit", set(grid) | set(c.figure_speeds(v)), orbit_settings)
+                for s in c.figure_speeds(v):
+                    items.append(PlannedTask(case.name, model, v, "signals_orbit", float(s), _task(
+                        case, model, v, "signals_orbit", s, c.signals_orbit, c.solver(v), orbits[float(s)].key)))
     return StudyPlan(c, tuple(items))
 
 

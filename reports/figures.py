@@ -37,6 +37,7 @@ STYLES: dict[str, Style] = {
     "exudyn/exact": Style("#c62828", "x", ":"),
     "prediction": Style("#555555", "", "-."),
     "bound": Style("#777777", "", (0, (1, 1))),  # type: ignore[arg-type]
+    "modes": Style("#000000", "", "-."),
 }
 DEFAULT_STYLE = Style("#6a1b9a", "^", "-.")
 
@@ -53,6 +54,9 @@ class Series:
         A key of :data:`STYLES` (the variant label), so the same engine looks the same everywhere.
     x, y : ndarray, shape (n,)
     kind : {"line", "points"}
+    marker, linestyle : str or None
+        Override the style's marker or line style, to tell apart two series of one variant
+        (car body and bogie, quarter and half); None keeps the variant's.
     """
 
     label: str
@@ -60,6 +64,8 @@ class Series:
     x: np.ndarray
     y: np.ndarray
     kind: str = "line"
+    marker: str | None = None
+    linestyle: str | None = None
 
 
 @dataclass(frozen=True)
@@ -87,6 +93,8 @@ def panel_figure(panels: Sequence[Panel], ncols: int = 2, width_in: float = 9.0,
         drawn = False
         for s in panel.series:
             st = STYLES.get(s.style_key, DEFAULT_STYLE)
+            st = Style(st.color, st.marker if s.marker is None else s.marker,
+                       st.linestyle if s.linestyle is None else s.linestyle)
             x, y = np.asarray(s.x, dtype=float), np.asarray(s.y, dtype=float)
             if panel.logy:
                 y = np.where(y > 0, y, np.nan)

@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import base64
 import csv
+import dataclasses
 import html
 import importlib.metadata
 import math
 import platform
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, is_dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,14 +33,17 @@ from comparison.metrics import (
     AMPLITUDE_REL_TOL,
     ANALYSES,
     ENGINE_TOL,
+    METHOD_TOL,
     MLE_FLOOR_PER_S,
     MLE_SIGMAS,
     MODELLING_TOL,
     PAPER_AMPLITUDES_MM,
     Claim,
     Metric,
+    _fmt_brackets,
+    _regime_text,
+    bifurcation_brackets,
     compute_metrics,
-    mle_for,
     ok_result,
     orbit_of,
     paper_claims,
@@ -52,7 +56,6 @@ from comparison.study import (
     EXUDYN,
     REF_EXACT,
     REF_PAPER,
-    VARIANTS,
     PlannedTask,
     RosensteinPair,
     SettlingResult,
@@ -65,7 +68,8 @@ from comparison.study import (
 )
 from comparison.tasks import BruteForcePoint, code_version
 from reports.figures import Panel, Series, figure_png, panel_figure, write_panels_csv
-from wagon.model import SolverSettings, dof_names
+from wagon.model import dof_names
+from wagon.parameters import WagonParameters
 
 SIG_DIGITS = 4
 MM = 1.0e3  # mm per m (and mrad per rad)
@@ -79,7 +83,7 @@ SECTIONS = (
     ("figure-set", "The paper's figure set"),
     ("half-quarter", "Half vs quarter model"),
     ("settling", "Transient settling: why short transients look chaotic"),
-    ("nonlinear", "Nonlinear case: empty wagon"),
+    ("nonlinear", "Nonlinear case: contact loss and chaos (empty wagon)"),
     ("metrics", "All engine-vs-reference metrics"),
     ("failures", "Failed or unconverged tasks"),
     ("data", "Data files"),
@@ -222,14 +226,20 @@ def _section(sid: str, body: str) -> str:
     return f'<section id="{sid}"><h2>{esc(title)}</h2>{body}</section>'
 
 
+COMPARISON_LABELS = {
+    "engine": "engine error (Exudyn vs reference/exact)",
+    "modelling": "modelling difference (exact vs paper kinematics)",
+    "method": "FD method error (central differences vs exact tangent, reference/exact)",
+}
+
+
 def _verdict_section(metrics: list[Metric]) -> str:
     cells = verdict_matrix(metrics)
     by = {(c.case, c.model, c.comparison, c.analysis): c for c in cells}
     groups = sorted({(c.case, c.model, c.comparison) for c in cells}, key=lambda g: (g[0] != "paper", g))
     rows = []
     for case, model, comp in groups:
-        r = td(case) + td(model) + td("engine error (Exudyn vs reference/exact)" if comp == "engine"
-                                      else "modelling difference (exact vs paper kinematics)")
+        r = td(case) + td(model) + td(COMPARISON_LABELS[comp])
         for a in ANALYSES:
             c = by.get((case, model, comp, a))
             if c is None:
@@ -260,64 +270,85 @@ def _versions() -> list[tuple[str, str]]:
     return out
 
 
-#: Parameter rows: (section, key, symbol, unit, what).
-PARAMETER_ROWS = (
-    ("carbody", "mass_kg", "m1", "kg", "car body mass"),
-    ("carbody", "pitch_inertia_kg_m2", "J1", "kg m^2", "car body pitch inertia"),
-    ("bogie", "mass_kg", "m2", "kg", "bogie frame mass"),
-    ("bogie", "pitch_inertia_kg_m2", "J2", "kg m^2", "bogie frame pitch inertia"),
-    ("wheelset", "mass_kg", "m3, m4", "kg", "wheelset mass"),
-    ("wheelset", "rolling_radius_m", "R", "m", "wheel rolling radius"),
-    ("primary", "stiffness_n_m", "k2", "N/m", "primary suspension stiffness"),
-    ("primary", "damping_n_s_m", "c2", "N s/m", "primary suspension damping"),
-    ("secondary", "stiffness_n_m", "k1", "N/m", "secondary suspension stiffness"),
-    ("secondary", "damping_n_s_m", "c1", "N s/m", "secondary suspension damping"),
-    ("geometry", "bogie_centre_distance_m", "2l", "m", "bogie centre distance"),
-    ("geometry", "axle_distance_m", "2L", "m", "axle distance"),
-    ("geometry", "lever_arms", "-", "-", "lever-arm reading (half: l, L are half distances)"),
-    ("track", "depth_m", "a", "m", "irregularity depth"),
-    ("track", "wavelength_m", "d", "m", "irregularity wavelength"),
-    ("environment", "gravity_m_s2", "g", "m/s^2", "gravitational acceleration"),
+#: Symbols of the paper (Table 1, Eqs. (1)-(9)) by (section, field of wagon.parameters); the rows of the
+#: parameter table are the fields themselves (read with dataclasses.fields), so a renamed field cannot
+#: leave a stale row (tests.test_report_html checks every key here is a field).
+PARAMETER_SYMBOLS = {
+    ("carbody", "mass_kg"): "m1",
+    ("carbody", "pitch_inertia_kg_m2"): "J1",
+    ("bogie", "mass_kg"): "m2",
+    ("bogie", "pitch_inertia_kg_m2"): "J2",
+    ("wheelset", "mass_kg"): "m3, m4",
+    ("wheelset", "rolling_radius_m"): "R",
+    ("primary", "stiffness_n_per_m"): "k2",
+    ("primary", "damping_n_s_per_m"): "c2",
+    ("secondary", "stiffness_n_per_m"): "k1",
+    ("secondary", "damping_n_s_per_m"): "c1",
+    ("geometry", "bogie_centre_distance_m"): "2l",
+    ("geometry", "axle_distance_m"): "2L",
+    ("track", "irregularity_depth_m"): "a",
+    ("track", "irregularity_wavelength_m"): "d",
+    ("environment", "gravity_m_per_s2"): "g",
+}
+
+#: Unit of a parameter from its name's SI suffix (wagon.parameters: "SI units in every key name"),
+#: longest suffix first.
+UNIT_SUFFIXES = (
+    ("_n_s_per_m", "N s/m"), ("_n_per_m", "N/m"), ("_m_per_s2", "m/s^2"), ("_kg_per_m", "kg/m"),
+    ("_kg_m2", "kg m^2"), ("_kg", "kg"), ("_m", "m"),
 )
 
 
-def _param_value(params_dict: dict, section: str, key: str) -> str:
-    sec = params_dict.get(section, {})
-    if key in sec:
-        return str(sec[key])
-    # tolerate schema spellings that differ from the table above: show every key of the section
-    return "; ".join(f"{k}={v}" for k, v in sec.items()) or "n/a"
+def parameter_unit(name: str) -> str:
+    for suffix, unit in UNIT_SUFFIXES:
+        if name.endswith(suffix):
+            return unit
+    return "-"
+
+
+def parameter_rows(params: Sequence[WagonParameters]) -> list[tuple[str, str, str, str, list[str]]]:
+    """(symbol, "section.field", unit, what, one value per case) for every field of every section."""
+    rows = []
+    for sec in fields(WagonParameters):
+        if not (isinstance(sec.type, type) and is_dataclass(sec.type)) and not is_dataclass(
+                getattr(params[0], sec.name)):
+            continue  # name, description: shown as text
+        for f in fields(getattr(params[0], sec.name)):
+            values = [getattr(getattr(pp, sec.name), f.name) for pp in params]
+            rows.append((PARAMETER_SYMBOLS.get((sec.name, f.name), "-"), f"{sec.name}.{f.name}",
+                         parameter_unit(f.name), f.name.replace("_", " "), [str(v) for v in values]))
+    return rows
+
+
+def _solver_table(plan: StudyPlan, store: ResultStore) -> str:
+    """Each engine's integrator settings as stored in its tasks' identities (the key records them)."""
+    seen: dict[tuple[str, str], int] = {}
+    for p in plan.items:
+        e = load(store, p)
+        solver = (e.identity.get("solver") if e is not None else None) or {}
+        fields_ = solver.get("fields", {}) if isinstance(solver, dict) else {}
+        text = ", ".join(f"{k}={v}" for k, v in sorted(fields_.items())) if fields_ else "engine default (not recorded)"
+        seen[(p.variant.engine, text)] = seen.get((p.variant.engine, text), 0) + 1
+    rows = [td(engine) + td(text) + td(n) for (engine, text), n in sorted(seen.items())]
+    return ("<h3>Solver settings</h3><p>As stored with each task (part of its key). The reference integrates "
+            "with its compiled classical RK4, Exudyn with its own explicit RK44; both take fixed steps "
+            "h = T / ceil(T / max_step_s), which divide the forcing period T = d / V, so stroboscopic samples "
+            "fall on steps. Adaptive tolerances (rtol, atol) are unused by fixed-step methods.</p>"
+            + table(["engine", "settings", "tasks"], rows, attrs=' id="solver-table"'))
 
 
 def _provenance_section(plan: StudyPlan, store: ResultStore, study_wall_s: float | None) -> str:
     c = plan.config
     rows = [td(k) + td(v) for k, v in _versions()]
     body = "<h3>Code and packages</h3>" + table(["item", "version"], rows)
-    # parameters per case
+    # parameters per case: every field of every section of wagon.parameters, as resolved
     header = ["symbol", "parameter", "unit", *[case.name for case in c.cases]]
-    prow = []
-    dicts = [case.params.to_dict() for case in c.cases]
-    for section, key, sym, unit, what in PARAMETER_ROWS:
-        prow.append(td(sym) + td(f"{what} ({section}.{key})") + td(unit)
-                    + "".join(td(_param_value(d, section, key)) for d in dicts))
-    body += "<h3>Parameters</h3>" + table(header, prow)
+    prow = [td(sym) + td(key) + td(unit) + "".join(td(v) for v in values)
+            for sym, key, unit, _what, values in parameter_rows([case.params for case in c.cases])]
+    body += "<h3>Parameters</h3>" + table(header, prow, attrs=' id="parameter-table"')
     body += "<p class='note'>" + " ".join(
         f"<b>{esc(case.name)}</b>: {esc(case.params.description)}" for case in c.cases) + "</p>"
-    # all parameters exactly
-    full = []
-    for case, d in zip(c.cases, dicts, strict=True):
-        for section, values in d.items():
-            if isinstance(values, dict):
-                for k, v in values.items():
-                    full.append(td(case.name) + td(f"{section}.{k}") + td(v))
-    body += "<details><summary>Every parameter of every case (as resolved)</summary>" + table(
-        ["case", "key (unit in the name)", "value"], full) + "</details>"
-    # solver and study settings
-    solver = SolverSettings()
-    srows = [td(f.name) + td(getattr(solver, f.name)) for f in fields(solver)]
-    body += ("<h3>Solver settings</h3><p>Both engines use their default settings (every task's key records "
-             "them): fixed-step RK4 with a step dividing the forcing period T = d / V.</p>"
-             + table(["setting", "value"], srows))
+    body += _solver_table(plan, store)
     grids = [
         ("reference grid (short-transient brute force, shooting)", c.grid_kmh),
         ("Exudyn grid (short-transient brute force, shooting)", c.exudyn_grid_kmh),
@@ -416,8 +447,8 @@ def _bifurcation_section(plan: StudyPlan, store: ResultStore, figs: Figures, cas
         f"{c.bf_settled.max_transient_periods} periods). <b>Shooting</b>: the period-1 orbit's section point and "
         "its leading Floquet multiplier (|mu| < 1: stable).</p>"
     )
-    for model in c.models:
-        variants = [v for v in VARIANTS if v.engine != "exudyn" or c.runs_exudyn(case)]
+    for model in c.models_of(case):
+        variants = c.variants_of(case, model)
         panels = [
             Panel(f"{model}: short transient (paper's setting)", "speed [km/h]", qlabel("carbody_z"),
                   tuple(_carbody_poincare(plan, store, case, model, v, "bf_short") for v in variants)),
@@ -460,17 +491,49 @@ def _lyap_series(plan, store, case, model, v: Variant, role: str, label: str, at
     return Series(f"{v.label} {label}", v.label, np.array(xs)[order], np.array(ys)[order], kind="line")
 
 
+def static_modes(plan: StudyPlan, store: ResultStore, case: str, model: str, v: Variant) -> StaticModesResult | None:
+    return ok_result(store, (plan.select(case=case, model=model, variant=v, role="static") or [None])[0],
+                     StaticModesResult)
+
+
+def slowest_decay(modes: StaticModesResult) -> tuple[float, int]:
+    """``max Re(lambda)`` of the linear modes [1/s] (= -zeta omega of the slowest mode) and its index."""
+    i = int(np.argmax(modes.eigenvalues.real))
+    return float(modes.eigenvalues[i].real), i
+
+
 def _lyapunov_section(plan: StudyPlan, store: ResultStore, figs: Figures) -> str:
     c = plan.config
     body = (
         "<p>Whole-system maximum Lyapunov exponent by every method: tangent-linear QR (reference, exact Jacobian), "
         "Benettin's two trajectories (reference/exact and Exudyn), and ln|mu_max| / T of the shot period-1 orbit "
-        "(Floquet, every variant). The paper's per-coordinate reading (Rosenstein's method on the car body's and "
-        "the bogie's displacement alone) is shown separately: it is not the system's exponent.</p>"
+        "(Floquet, every variant). The dash-dotted black line is the slowest linear decay rate max Re(lambda) = "
+        "-zeta omega of the linear modes at static equilibrium (the <code>static</code> task). Where the motion "
+        "is a stable period-1 orbit that stays in contact, the wagon is a linear system forced periodically "
+        "(the Hertz springs are stiff and barely curved over the small motion), so its Floquet exponents are "
+        "the linear modes' Re(lambda): the MLE is the decay rate of the slowest mode, the car body's, "
+        "at every speed (the paper's modes give -0.00351 1/s). A zero or positive MLE needs the contact to "
+        "open (the nonlinear case).</p>"
+        "<p>The paper's per-coordinate reading (Rosenstein's method on one displacement signal, delay-embedded) "
+        "is a <b>scalar-series estimate</b>: the divergence of neighbouring delay vectors of one coordinate "
+        "over a finite record, not the system's exponent; it is shown separately.</p>"
     )
+    rows = []
     for case in [x.name for x in c.cases]:
-        variants = [v for v in VARIANTS if v.engine != "exudyn" or c.runs_exudyn(case)]
-        for model in c.models:
+        for model in c.models_of(case):
+            m = static_modes(plan, store, case, model, REF_EXACT)
+            if m is None:
+                continue
+            lam, i = slowest_decay(m)
+            key = plan.select(case=case, model=model, variant=REF_EXACT, role="static")[0].task.key
+            rows.append(td(case) + td(model) + num(lam, key=key, path=f"result/eigenvalues/data/{i}/0")
+                        + num(abs(m.eigenvalues[i].imag) / (2 * math.pi))
+                        + num(-1.0 / lam if lam < 0 else math.inf))
+    body += table(["case", "model", "max Re(lambda) [1/s]", "its |Im(lambda)| / 2 pi [Hz]", "decay time [s]"],
+                  rows, caption="Slowest linear decay (reference/exact modes)", attrs=' id="decay-table"')
+    for case in [x.name for x in c.cases]:
+        for model in c.models_of(case):
+            variants = c.variants_of(case, model)
             system = []
             for v in variants:
                 system.append(_lyap_series(plan, store, case, model, v, "orbit", "Floquet"))
@@ -478,28 +541,37 @@ def _lyapunov_section(plan: StudyPlan, store: ResultStore, figs: Figures) -> str
                     system.append(_lyap_series(plan, store, case, model, v, "lyap_tangent", "tangent-QR"))
                 if v != REF_PAPER:
                     system.append(_lyap_series(plan, store, case, model, v, "lyap_benettin", "Benettin"))
+            modes = static_modes(plan, store, case, model, REF_EXACT)
+            speeds = [p.speed_kmh for p in plan.select(case=case, model=model, role="orbit")]
+            if modes is not None and speeds:
+                lam, _ = slowest_decay(modes)
+                system.append(Series(f"modes: max Re(lambda) = {lam:.4g} 1/s", "modes",
+                                     np.array([min(speeds), max(speeds)]), np.array([lam, lam])))
+            panels = [Panel(f"{case}, {model}: system MLE", "speed [km/h]", "MLE [1/s]", tuple(system), hlines=(0.0,))]
             per = []
             for v in (REF_PAPER, REF_EXACT):
-                per.append(_lyap_series(plan, store, case, model, v, "rosenstein", "car body (Rosenstein)", "carbody"))
-                per.append(_lyap_series(plan, store, case, model, v, "rosenstein", "bogie (Rosenstein)", "bogie"))
-            panels = [
-                Panel(f"{case}, {model}: system MLE", "speed [km/h]", "MLE [1/s]", tuple(system), hlines=(0.0,)),
-                Panel(f"{case}, {model}: per-coordinate reading", "speed [km/h]", "exponent [1/s]", tuple(per),
-                      hlines=(0.0,)),
-            ]
+                if not plan.select(case=case, model=model, variant=v, role="rosenstein"):
+                    continue
+                per.append(_lyap_series(plan, store, case, model, v, "rosenstein", "car body (scalar-series est.)",
+                                        "carbody"))
+                per.append(dataclasses.replace(_lyap_series(plan, store, case, model, v, "rosenstein",
+                                                            "bogie (scalar-series est.)", "bogie"), marker="d"))
+            if per:
+                panels.append(Panel(f"{case}, {model}: per-coordinate Rosenstein (scalar-series estimate)",
+                                    "speed [km/h]", "exponent of one signal [1/s]", tuple(per), hlines=(0.0,)))
             body += figs.add(f"lyapunov-{case}-{model}", panels,
                              f"Maximum Lyapunov exponent vs speed, {model} model, preset {case}.")
     return _section("lyapunov", body)
 
 
-def _signal_panels(plan, store, case, model, speed, variants) -> list[Panel]:
+def _signal_panels(plan, store, case, model, speed, variants, role: str) -> list[Panel]:
     bog = bogie_coordinate(model)
     names = dof_names(model)
     jc, jb = names.index("carbody_z"), names.index(bog)
     n = len(names)
     phase, poinc, hist, spec = [], [], [], []
     for v in variants:
-        s = signals_of(load(store, plan.find(case, model, v, "signals", speed)))
+        s = signals_of(load(store, plan.find(case, model, v, role, speed)))
         if s is None:
             continue
         zc = (s.y[:, jc] - s.q_static[jc]) * MM
@@ -507,32 +579,77 @@ def _signal_panels(plan, store, case, model, speed, variants) -> list[Panel]:
         pz = (s.poincare_states[:, jc] - s.q_static[jc]) * MM
         poinc.append(Series(v.label, v.label, pz, s.poincare_states[:, n + jc] * MM, kind="points"))
         hist.append(Series(f"{v.label} car body", v.label, s.t, zc))
-        hist.append(Series(f"{v.label} {bog}", v.label, s.t, (s.y[:, jb] - s.q_static[jb]) * MM))
+        # the bogie in a second line style and marker, so the two bodies differ beyond colour
+        hist.append(Series(f"{v.label} {bog}", v.label, s.t, (s.y[:, jb] - s.q_static[jb]) * MM,
+                           marker="d", linestyle="-" if v.label != "reference/paper" else "--"))
         if s.frequencies_hz.size:
             spec.append(Series(f"{v.label} car body", v.label, s.frequencies_hz[1:], s.amplitude[1:, jc] * MM))
+    what = "attractor" if role == "signals_orbit" else "after the short transient"
     return [
-        Panel(f"{speed:g} km/h: phase plane, car body", "z - z_static [mm]", "dz/dt [mm/s]", tuple(phase)),
-        Panel(f"{speed:g} km/h: Poincaré section (t = nT)", "z - z_static [mm]", "dz/dt [mm/s]", tuple(poinc)),
-        Panel(f"{speed:g} km/h: time history", "t [s]", "z - z_static [mm]", tuple(hist)),
-        Panel(f"{speed:g} km/h: amplitude spectrum, car body", "f [Hz]", "amplitude [mm]", tuple(spec), logy=True),
+        Panel(f"{speed:g} km/h, {what}: phase plane, car body", "z - z_static [mm]", "dz/dt [mm/s]", tuple(phase)),
+        Panel(f"{speed:g} km/h, {what}: Poincaré section (t = nT)", "z - z_static [mm]", "dz/dt [mm/s]",
+              tuple(poinc)),
+        Panel(f"{speed:g} km/h, {what}: time history", "t [s]", "z - z_static [mm]", tuple(hist)),
+        Panel(f"{speed:g} km/h, {what}: amplitude spectrum, car body", "f [Hz]", "amplitude [mm]", tuple(spec),
+              logy=True),
     ]
+
+
+def _seed_note(plan, store, case, model, variants, speed) -> str:
+    """Which variants' attractor signals really started on the converged orbit."""
+    unseeded = []
+    for v in variants:
+        e = load(store, plan.find(case, model, v, "signals_orbit", speed))
+        if e is not None and not e.seed_used:
+            unseeded.append(v.label)
+    if not unseeded:
+        return ""
+    return (f"<p class='note'><b>Not on the orbit</b> for {esc(', '.join(unseeded))}: shooting did not converge "
+            "at this speed, so that record started from static equilibrium without a transient.</p>")
 
 
 def _figure_set_section(plan: StudyPlan, store: ResultStore, figs: Figures, case: str = "paper") -> str:
     c = plan.config
     if case not in [x.name for x in c.cases]:
         return _section("figure-set", "<p>The paper case is not part of this study.</p>")
-    s = c.signals
-    body = (f"<p>As the paper's Figs. 5-10: after {s.transient_periods} forcing periods from static equilibrium, "
-            f"{s.n_periods} periods sampled {s.samples_per_period} times per period; spectrum one-sided, "
-            f"{s.window} window over whole periods (resolution 1/({s.n_periods} T)). Every variant overlaid.</p>")
-    variants = [v for v in VARIANTS if v.engine != "exudyn" or c.runs_exudyn(case)]
-    for model in c.models:
+    s, so = c.signals, c.signals_orbit
+    body = (f"<p>The paper's Figs. 5-10 at {', '.join(f'{v:g}' for v in c.figure_speeds_kmh)} km/h, two "
+            f"records per speed. <b>Attractor</b>: {so.n_periods} forcing periods started from the section state "
+            "of the converged period-1 orbit found by shooting at that speed (the settled motion: the phase plane "
+            "is the closed orbit, the Poincaré section one point). <b>Paper-like run</b>: from static equilibrium, "
+            f"after a short transient of {s.transient_periods} forcing periods, {s.n_periods} periods sampled "
+            f"{s.samples_per_period} times per period; its Poincaré points are the still-decaying car-body "
+            "transient, not an attractor (decay time below). Spectrum one-sided, "
+            f"{s.window} window over whole periods. Every variant overlaid; Exudyn at "
+            f"{', '.join(f'{v:g}' for v in c.figure_speeds(EXUDYN)) or 'no'} km/h.</p>")
+    for model in c.models_of(case):
+        variants = c.variants_of(case, model)
+        modes = static_modes(plan, store, case, model, REF_PAPER)
+        decay = ""
+        if modes is not None:
+            lam, _ = slowest_decay(modes)
+            decay = (f" The slowest linear mode decays as exp({fmt(lam)} t): decay time 1/(zeta omega) = "
+                     f"{fmt(-1.0 / lam, 3)} s, against a transient of")
         for speed in c.figure_speeds_kmh:
-            body += f"<h3>{esc(model)}, {speed:g} km/h</h3>" + figs.add(
-                f"signals-{case}-{model}-{speed:g}", _signal_panels(plan, store, case, model, speed, variants),
-                f"Phase plane, Poincaré section, time history and amplitude spectrum at {speed:g} km/h, {model} model.")
+            T = _wavelength_m(c, case) / (speed / 3.6)
+            tr = s.transient_periods * T
+            body += f"<h3>{esc(model)}, {speed:g} km/h</h3>" + _seed_note(plan, store, case, model, variants, speed)
+            body += figs.add(
+                f"attractor-{case}-{model}-{speed:g}",
+                _signal_panels(plan, store, case, model, speed, variants, "signals_orbit"),
+                f"Attractor at {speed:g} km/h, {model} model: started on the shot period-1 orbit.")
+            body += figs.add(
+                f"signals-{case}-{model}-{speed:g}",
+                _signal_panels(plan, store, case, model, speed, variants, "signals"),
+                f"Paper-like run at {speed:g} km/h, {model} model: from static equilibrium after "
+                f"{s.transient_periods} periods ({tr:.1f} s). The Poincaré points are the decaying car-body "
+                f"transient, not chaos.{decay}{' ' + format(tr, '.1f') + ' s.' if decay else ''}")
     return _section("figure-set", body)
+
+
+def _wavelength_m(c, case: str) -> float:
+    """The irregularity wavelength d of a case [m] (T = d / V)."""
+    return c.case(case).params.track.irregularity_wavelength_m
 
 
 def _amplitude_series(plan, store, case, model, which: int) -> Series:
@@ -558,7 +675,8 @@ def _half_quarter_section(plan: StudyPlan, store: ResultStore, figs: Figures, ca
         for m in c.models:
             quoted = [(v, a[k]) for (mm, v), a in PAPER_AMPLITUDES_MM.items() if mm == m]
             series.append(Series(f"{m} (paper, quoted)", "prediction", np.array([q[0] for q in quoted]),
-                                 np.array([q[1] for q in quoted]), kind="points"))
+                                 np.array([q[1] for q in quoted]), kind="points",
+                                 marker="v" if m == "quarter" else "^"))
         panels.append(Panel(f"max vertical displacement, {body_name}", "speed [km/h]", "max |z - z_static| [mm]",
                             tuple(series), logy=True))
     rows = []
@@ -567,7 +685,7 @@ def _half_quarter_section(plan: StudyPlan, store: ResultStore, figs: Figures, ca
         for model in c.models:
             pt = orbit_of(store, plan.find(case, model, REF_PAPER, "orbit", v))
             if pt is None or pt.profile is None:
-                rows.append(td(f"{v:g}") + td(model) + td("no orbit") + td("") + td(""))
+                rows.append(td(f"{v:g}") + td(model) + td("no orbit") + td("") + td("") + td("") + td(""))
                 continue
             names = dof_names(model)
             jc, jb = names.index("carbody_z"), names.index(bogie_coordinate(model))
@@ -576,14 +694,17 @@ def _half_quarter_section(plan: StudyPlan, store: ResultStore, figs: Figures, ca
             rows.append(td(f"{v:g}") + td(model)
                         + num(pt.profile.max_rel_static[jc] * MM, key=key, path=path + str(jc), scale=MM)
                         + num(pt.profile.max_rel_static[jb] * MM, key=key, path=path + str(jb), scale=MM)
-                        + num(float(pt.orbit.multipliers[0].real), key=key,
-                              path="result/orbit/multipliers/data/0/0", scale=1.0))
+                        + num(float(np.abs(pt.orbit.multipliers[0])))
+                        + num(float(np.degrees(np.angle(pt.orbit.multipliers[0])))))
     note = "" if len(c.models) > 1 else "<p>Only one model in this study: no half-vs-quarter comparison.</p>"
     body = (note + figs.add(f"half-quarter-{case}", panels, "Half vs quarter model: maximum displacement over the "
                                                             "settled period-1 orbit (reference/paper) and the paper's "
                                                             "quoted values.")
-            + table(["speed [km/h]", "model", "car body max [mm]", "bogie max [mm]", "Re mu_1 (leading multiplier)"],
-                    rows, attrs=' id="amplitude-table"'))
+            + "<p class='note'>The leading Floquet multiplier of the period-1 orbit is a complex pair mu = "
+              "|mu| exp(+-i arg mu): |mu|max &lt; 1 is stable, arg mu / (2 pi) the fraction of a turn per forcing "
+              "period of the slowest transient.</p>"
+            + table(["speed [km/h]", "model", "car body max [mm]", "bogie max [mm]", "|mu|max [-]",
+                     "arg mu (leading) [deg]"], rows, attrs=' id="amplitude-table"'))
     return _section("half-quarter", body)
 
 
@@ -639,56 +760,137 @@ def _interp(t: np.ndarray, y: np.ndarray, at: float) -> str:
     return fmt(float(np.interp(at, t, y)), 3)
 
 
-def _nonlinear_section(plan: StudyPlan, store: ResultStore, figs: Figures, case: str = "empty-wagon") -> str:
+def _poincare_spread_mm(bf: BruteForcePoint) -> float:
+    """Peak-to-peak spread of the car body's Poincaré points [mm] (0 for a period-1 motion)."""
+    z = bf.brute.samples[:, 0]
+    return float((z.max() - z.min()) * MM) if z.size else math.nan
+
+
+def _nonlinear_one(plan: StudyPlan, store: ResultStore, figs: Figures, case: str, model: str) -> str:
     c = plan.config
-    if case not in [x.name for x in c.cases]:
-        return _section("nonlinear", "<p>The empty-wagon case is not part of this study.</p>")
-    body = f"<p>{esc(c.case(case).params.description)}</p>"
-    variants = [v for v in VARIANTS if v.engine != "exudyn" or c.runs_exudyn(case)]
-    for model in c.models:
-        loss = []
-        for v in variants:
-            xs, ys = [], []
-            for p in plan.select(case=case, model=model, variant=v, role="bf_short"):
+    variants = c.variants_of(case, model)
+    loss, spread = [], []
+    for v in variants:
+        for role, label, mk in (("bf_short", "short transient", None), ("bf_settled", "settled", "d")):
+            xs, ys, zs = [], [], []
+            for p in plan.select(case=case, model=model, variant=v, role=role):
                 bf = ok_result(store, p, BruteForcePoint)
                 if bf is not None:
                     xs.append(p.speed_kmh)
                     ys.append(float(np.max(bf.contact_loss_fraction)))
-            loss.append(Series(v.label, v.label, np.array(xs), np.array(ys)))
-        regimes = []
-        for v in variants:
-            rows_v = []
-            for p in plan.select(case=case, model=model, variant=v, role="bf_short"):
-                r = regime_for(plan, store, case, model, v, p.speed_kmh)
-                rows_v.append((p.speed_kmh, (r.period if r and r.regime == "periodic" else
-                                             (-1 if r and r.regime == "chaotic" else 0))))
-            regimes.append(Series(v.label, v.label, np.array([a for a, _ in rows_v]), np.array([b for _, b in rows_v]),
-                                  kind="points"))
-        panels = [
-            Panel(f"{case}, {model}: short transient", "speed [km/h]", qlabel("carbody_z"),
-                  tuple(_carbody_poincare(plan, store, case, model, v, "bf_short") for v in variants)),
-            Panel(f"{case}, {model}: contact loss", "speed [km/h]", "max fraction of time out of contact [-]",
-                  tuple(loss)),
-            Panel(f"{case}, {model}: regime (period n; 0 unresolved/quasi-periodic; -1 chaotic)", "speed [km/h]",
-                  "period [-]", tuple(regimes)),
-            Panel(f"{case}, {model}: leading Floquet multiplier", "speed [km/h]", "|mu|max [-]",
-                  tuple(_orbit_series(plan, store, case, model, v, "mu") for v in variants), hlines=(1.0,)),
-        ]
-        body += f"<h3>{esc(model)}</h3>" + figs.add(f"nonlinear-{case}-{model}", panels,
-                                                   f"Empty wagon ({model}): diagram, contact loss, regimes, stability.")
-        rows = []
-        for p in plan.select(case=case, model=model, variant=REF_PAPER, role="bf_short"):
-            r = regime_for(plan, store, case, model, REF_PAPER, p.speed_kmh)
-            mle = mle_for(plan, store, case, model, REF_PAPER, p.speed_kmh)
-            rows.append(td(f"{p.speed_kmh:g}") + td(f"{r.regime} {r.period or ''}" if r else "missing")
-                        + (num(mle.mle_per_s) + num(mle.uncertainty_per_s) + td(mle.method) if mle else
-                           td("n/a") + td("n/a") + td("")))
-        body += table(["speed [km/h]", "regime (short transient)", "MLE [1/s]", "+- [1/s]", "method"], rows)
+                    zs.append(_poincare_spread_mm(bf))
+            if not xs:
+                continue
+            if role == "bf_short":
+                loss.append(Series(f"{v.label}", v.label, np.array(xs), np.array(ys)))
+            spread.append(Series(f"{v.label} {label}", v.label, np.array(xs), np.array(zs), marker=mk))
+    mle = []
+    for v in variants:
+        mle.append(_lyap_series(plan, store, case, model, v, "orbit", "Floquet (period-1 orbit)"))
+        if v.engine != "exudyn":
+            mle.append(dataclasses.replace(
+                _lyap_series(plan, store, case, model, v, "lyap_tangent", "tangent-QR"), marker="P"))
+        mle.append(dataclasses.replace(_lyap_series(plan, store, case, model, v, "lyap_benettin", "Benettin"),
+                                       marker="*", linestyle="-."))
+    modes = static_modes(plan, store, case, model, REF_EXACT)
+    speeds = [p.speed_kmh for p in plan.select(case=case, model=model, role="orbit")]
+    if modes is not None and speeds:
+        lam, _ = slowest_decay(modes)
+        mle.append(Series(f"modes: max Re(lambda) = {lam:.4g} 1/s", "modes", np.array([min(speeds), max(speeds)]),
+                          np.array([lam, lam])))
+    panels = [
+        Panel(f"{case}, {model}: short transient", "speed [km/h]", qlabel("carbody_z"),
+              tuple(_carbody_poincare(plan, store, case, model, v, "bf_short") for v in variants)),
+        Panel(f"{case}, {model}: settled", "speed [km/h]", qlabel("carbody_z"),
+              tuple(_carbody_poincare(plan, store, case, model, v, "bf_settled") for v in variants)),
+        Panel(f"{case}, {model}: contact loss (short-transient window)", "speed [km/h]",
+              "max fraction of time out of contact [-]", tuple(loss)),
+        Panel(f"{case}, {model}: Poincaré spread of the car body", "speed [km/h]", "max - min of z(nT) [mm]",
+              tuple(spread), logy=True),
+        Panel(f"{case}, {model}: leading Floquet multiplier of the period-1 orbit", "speed [km/h]", "|mu|max [-]",
+              tuple(_orbit_series(plan, store, case, model, v, "mu") for v in variants), hlines=(1.0,)),
+        Panel(f"{case}, {model}: maximum Lyapunov exponent", "speed [km/h]", "MLE [1/s]", tuple(mle), hlines=(0.0,)),
+    ]
+    body = f"<h4>{esc(model)} model</h4>" + figs.add(
+        f"nonlinear-{case}-{model}", panels,
+        f"{case} ({model}): brute-force diagrams, contact loss, Poincaré spread, orbit stability and MLE, "
+        f"{' and '.join(v.label for v in variants)}.")
+    rows, chaotic, periodic_loss, brackets = [], [], [], {}
+    for v in variants:
+        series = [(p.speed_kmh, (orbit_of(store, p) or None)) for p in plan.select(case=case, model=model, variant=v,
+                                                                                    role="orbit")]
+        brackets[v.label] = bifurcation_brackets([(x, o.orbit if o else None) for x, o in sorted(series)])
+    for p in plan.select(case=case, model=model, variant=REF_EXACT, role="bf_short"):
+        v = p.speed_kmh
+        bf = ok_result(store, p, BruteForcePoint)
+        st = ok_result(store, plan.find(case, model, REF_EXACT, "bf_settled", v), BruteForcePoint)
+        ex = ok_result(store, plan.find(case, model, EXUDYN, "bf_short", v), BruteForcePoint)
+        tan = ok_result(store, plan.find(case, model, REF_EXACT, "lyap_tangent", v), LyapunovResult)
+        ben = ok_result(store, plan.find(case, model, REF_EXACT, "lyap_benettin", v), LyapunovResult)
+        bex = ok_result(store, plan.find(case, model, EXUDYN, "lyap_benettin", v), LyapunovResult)
+        orbit = orbit_of(store, plan.find(case, model, REF_EXACT, "orbit", v))
+        r = regime_for(plan, store, case, model, REF_EXACT, v, "bf_settled" if st is not None else "bf_short")
+        loss_frac = float(np.max(bf.contact_loss_fraction)) if bf is not None else math.nan
+        if r is not None and r.regime == "chaotic":
+            chaotic.append(v)
+        if loss_frac > 0:
+            periodic_loss.append(v)
+
+        def mle_cells(x: LyapunovResult | None) -> str:
+            return (num(x.mle_per_s) + num(x.uncertainty_per_s)) if x is not None else td("") + td("")
+
+        rows.append(
+            td(f"{v:g}") + num(loss_frac)
+            + num(float(np.max(ex.contact_loss_fraction)) if ex is not None else math.nan)
+            + num(_poincare_spread_mm(bf) if bf is not None else math.nan)
+            + num(_poincare_spread_mm(st) if st is not None else math.nan)
+            + td(("settled" if st.brute.settled else "cap reached") if st is not None else "")
+            + td(f"{_regime_text(r)} ({r.message})" if r is not None and r.message else _regime_text(r))
+            + mle_cells(tan) + mle_cells(ben) + mle_cells(bex)
+            + num(float(np.abs(orbit.orbit.multipliers[0])) if orbit is not None else math.nan))
+    table_html = table(
+        ["speed [km/h]", "contact loss (ref)", "contact loss (Exudyn)", "spread short [mm]", "spread settled [mm]",
+         "settled column", "regime (ref/exact)", "MLE tangent [1/s]", "+-", "MLE Benettin ref [1/s]", "+-",
+         "MLE Benettin Exudyn [1/s]", "+-", "|mu|max orbit"], rows, attrs=f' id="nonlinear-table-{esc(case)}-{model}"')
+    found = (f"<b>Chaos</b> (settled Poincaré points not periodic and a positive MLE beyond its uncertainty) at "
+             f"{', '.join(f'{v:g}' for v in chaotic)} km/h." if chaotic else
+             "<b>No chaos found</b>: at no speed of the grid is the settled motion non-periodic with a positive "
+             "MLE.")
+    found += (f" Wheels lose contact during the sampled window at {', '.join(f'{v:g}' for v in periodic_loss)} km/h."
+              if periodic_loss else " Every wheel stays in contact at every speed of the grid.")
+    br = "; ".join(f"{k}: {_fmt_brackets(b)}" for k, b in brackets.items())
+    found += f" Period-1 orbit stability changes (bracketed by the shooting grid): {esc(br)}."
+    return body + f"<p>{found}</p>" + table_html
+
+
+def _nonlinear_section(plan: StudyPlan, store: ResultStore, figs: Figures) -> str:
+    c = plan.config
+    cases = [x for x in c.cases if c.is_nonlinear(x.name)]
+    if not cases:
+        return _section("nonlinear", "<p>No nonlinear case is part of this study.</p>")
+    body = ("<p>Cases where the Hertz contact can open: the empty wagon (static wheel loads ~55 kN instead of "
+            "2.2 MN). They run on reference/exact and Exudyn (the paper's small-angle kinematics is a separate "
+            "question, answered for the paper case). Per speed: the short-transient brute-force column "
+            f"({c.bf_short.transient_periods} periods), the settled one (until the points repeat to "
+            f"{c.bf_settled.settle_tol:g} of the motion's size, at most {c.bf_settled.max_transient_periods} "
+            "periods), the shot period-1 orbit, and the MLE by tangent-QR, Benettin (both engines) and Floquet. "
+            "The regime uses the settled points and the trajectory MLE (tangent-QR, else Benettin, else the "
+            "orbit's Floquet exponent). Spread = max - min of the car body's z at t = nT: 0 for period-1.</p>")
+    for case in cases:
+        body += f"<h3>{esc(case.name)}</h3><p class='note'>{esc(case.params.description)}</p>"
+        exu = [m for m in c.models_of(case.name) if c.runs_exudyn_model(case.name, m)]
+        body += (f"<p class='note'>Exudyn runs the {', '.join(exu)} model at "
+                 f"{', '.join(f'{v:g}' for v in c.nonlinear_exudyn_speeds_kmh)} km/h.</p>" if exu else
+                 "<p class='note'>Exudyn does not run this case (cost); reference/exact only.</p>")
+        for model in c.models_of(case.name):
+            body += _nonlinear_one(plan, store, figs, case.name, model)
     return _section("nonlinear", body)
 
 
 def _metrics_section(metrics: list[Metric]) -> str:
     tol_rows = [td(k) + num(ENGINE_TOL[k]) + num(MODELLING_TOL[k]) for k in ENGINE_TOL]
+    tol_rows.append(td("floquet (FD method: reference FD-central vs tangent)") + num(METHOD_TOL["floquet"])
+                    + td(""))
     tol_rows.append(td("mle") + td(f"{MLE_SIGMAS:g} sigma + {MLE_FLOOR_PER_S:g} 1/s")
                     + td(f"{MLE_SIGMAS:g} sigma + {MLE_FLOOR_PER_S:g} 1/s"))
     tol_rows.append(td("regime, bifurcation_speeds") + td("exact agreement") + td("exact agreement"))
