@@ -60,10 +60,12 @@ ENGINE_TOL = {
     "poincare": 1.0e-6,
     "orbit": 1.0e-6,
     # Exudyn FD-central vs reference FD-central with the same relative step (comparison.orbits.FD_REL_STEP):
-    # the FD truncation error is the same for both and cancels; what is left is the engines' trajectory
-    # difference, smooth in the state (differentiated: ~1e-11 like the time histories) plus round-off
-    # ~sqrt(N) eps / h_rel ~ 60 * 2.2e-16 / 1e-6 ~ 1e-8 (N ~ 4000 steps per period); 1e-6 leaves 100x margin.
-    "floquet": 1.0e-6,
+    # the FD truncation error is the same for both and cancels; what does not cancel is each engine's own
+    # round-off divided by the step: ~sqrt(N) eps |x| / h with h = 1e-6 * FD_MIN_SCALE = 1e-9 on the
+    # near-zero velocity coordinates, N ~ 4000 steps, |x| ~ 0.05 m: ~1e-6 per engine, raised by the close,
+    # lightly damped multiplier pairs. Measured (report --quick, 100 km/h): 4e-6 engine, 2-3e-6 for the
+    # reference's FD-vs-tangent (METHOD_TOL row), so two independent round-off errors of that size: 1e-5.
+    "floquet": 1.0e-5,
 }
 
 #: FD method error: central differences vs the exact tangent on the same (reference/exact) orbit.
@@ -135,6 +137,12 @@ class Metric:
     detail: str
     test: str
     baseline: str
+
+
+#: Verdict of a metric shown for information only: a trajectory-wise distance between two runs of a chaotic
+#: motion (positive MLE) grows like exp(MLE t) from round-off, so no tolerance on it can test an engine;
+#: the regime and the MLE are compared instead.
+NOT_APPLICABLE = "n/a"
 
 
 def verdict_of(value: float, tolerance: float) -> str:
@@ -333,7 +341,14 @@ def _metrics_one(
             qa = a.brute.samples[:, : len(names)] - a.brute.q_static
             qb = b.brute.samples[:, : len(names)] - b.brute.q_static
             value = hausdorff(qa, qb) / max(scale, SIZE_FLOOR)
-        add("poincare", "Hausdorff distance / motion size", v, value, _tol(comparison, "poincare"), "of size")
+        chaotic = regime_for(plan, store, case, model, base, v)
+        if chaotic is not None and chaotic.regime == "chaotic":
+            rows.append(Metric(case, model, comparison, "poincare", "Hausdorff distance / motion size (chaotic: "
+                               "information only)", v, float(value), math.inf, "of size", NOT_APPLICABLE,
+                               f"{base.label} is chaotic (MLE {chaotic.mle_per_s:.3g} 1/s): trajectories diverge "
+                               "from round-off; regime and MLE are compared instead", test.label, base.label))
+        else:
+            add("poincare", "Hausdorff distance / motion size", v, value, _tol(comparison, "poincare"), "of size")
         # the same evidence for both (the Floquet exponent of each one's orbit): the engines run
         # different trajectory methods (Exudyn has no tangent), which must not decide the comparison
         ra = regime_for(plan, store, case, model, test, v, mle_roles=())
@@ -431,6 +446,9 @@ def verdict_matrix(metrics: Iterable[Metric]) -> list[MatrixCell]:
         groups.setdefault((m.case, m.model, m.comparison, m.analysis), []).append(m)
     cells = []
     for key, ms in groups.items():
+        ms = [m for m in ms if m.verdict != NOT_APPLICABLE]
+        if not ms:
+            continue
         verdicts = [m.verdict for m in ms]
         worst = "fail" if "fail" in verdicts else "missing" if "missing" in verdicts else "pass"
         ratios = [m.value / m.tolerance if m.tolerance > 0 else (0.0 if m.value == 0 else math.inf)

@@ -113,7 +113,9 @@ def panel_figure(panels: Sequence[Panel], ncols: int = 2, width_in: float = 9.0,
             ax.set_yscale("log")
         if panel.logx:
             ax.set_xscale("log")
-        ax.set_title(panel.title, fontsize=9)
+        if drawn:
+            _at_least_visible_range(ax)
+        ax.set_title(panel.title, fontsize=8, wrap=True)
         ax.set_xlabel(panel.xlabel, fontsize=8)
         ax.set_ylabel(panel.ylabel, fontsize=8)
         ax.tick_params(labelsize=7)
@@ -124,6 +126,24 @@ def panel_figure(panels: Sequence[Panel], ncols: int = 2, width_in: float = 9.0,
             ax.text(0.5, 0.5, "no data (task missing or failed)", transform=ax.transAxes, ha="center", va="center",
                     fontsize=8)
     return fig
+
+
+#: A displayed axis range at least this fraction of the data's magnitude: a single Poincaré point (or a
+#: set that repeats to round-off) is drawn as a point, not as an axis zoomed to 1e-12 with an offset.
+MIN_RELATIVE_RANGE = 1.0e-3
+
+
+def _at_least_visible_range(ax) -> None:
+    for name, get, setter, scale in (("x", ax.get_xlim, ax.set_xlim, ax.get_xscale),
+                                     ("y", ax.get_ylim, ax.set_ylim, ax.get_yscale)):
+        if scale() != "linear":
+            continue
+        ax.ticklabel_format(axis=name, useOffset=False, style="sci", scilimits=(-3, 4))
+        lo, hi = get()
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        need = 0.5 * MIN_RELATIVE_RANGE * max(abs(lo), abs(hi))
+        if half < need:
+            setter(mid - need, mid + need)
 
 
 def figure_png(fig: Figure, dpi: int = 90) -> bytes:

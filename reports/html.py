@@ -98,7 +98,7 @@ img{max-width:100%;height:auto;display:block;margin:8px 0}
 table{border-collapse:collapse;font-size:.85em;margin:8px 0}
 th,td{border:1px solid #bbb;padding:3px 6px;text-align:left;vertical-align:top}
 th{background:#f0f0f0}
-.pass{background:#d7f0d7}.fail{background:#f6cccc}.missing{background:#eeeeee}
+.na{background:#f4f4f4}.pass{background:#d7f0d7}.fail{background:#f6cccc}.missing{background:#eeeeee}
 .reproduced{background:#d7f0d7}.not-reproduced{background:#f6cccc}.not-evaluated{background:#eeeeee}
 .note{font-size:.9em;color:#444}
 nav ol{columns:2;font-size:.95em}
@@ -799,17 +799,17 @@ def _nonlinear_one(plan: StudyPlan, store: ResultStore, figs: Figures, case: str
         mle.append(Series(f"modes: max Re(lambda) = {lam:.4g} 1/s", "modes", np.array([min(speeds), max(speeds)]),
                           np.array([lam, lam])))
     panels = [
-        Panel(f"{case}, {model}: short transient", "speed [km/h]", qlabel("carbody_z"),
+        Panel(f"{model}: short transient", "speed [km/h]", qlabel("carbody_z"),
               tuple(_carbody_poincare(plan, store, case, model, v, "bf_short") for v in variants)),
-        Panel(f"{case}, {model}: settled", "speed [km/h]", qlabel("carbody_z"),
+        Panel(f"{model}: settled", "speed [km/h]", qlabel("carbody_z"),
               tuple(_carbody_poincare(plan, store, case, model, v, "bf_settled") for v in variants)),
-        Panel(f"{case}, {model}: contact loss (short-transient window)", "speed [km/h]",
+        Panel(f"{model}: contact loss (short-transient window)", "speed [km/h]",
               "max fraction of time out of contact [-]", tuple(loss)),
-        Panel(f"{case}, {model}: Poincaré spread of the car body", "speed [km/h]", "max - min of z(nT) [mm]",
+        Panel(f"{model}: Poincaré spread of the car body", "speed [km/h]", "max - min of z(nT) [mm]",
               tuple(spread), logy=True),
-        Panel(f"{case}, {model}: leading Floquet multiplier of the period-1 orbit", "speed [km/h]", "|mu|max [-]",
+        Panel(f"{model}: leading Floquet multiplier, period-1 orbit", "speed [km/h]", "|mu|max [-]",
               tuple(_orbit_series(plan, store, case, model, v, "mu") for v in variants), hlines=(1.0,)),
-        Panel(f"{case}, {model}: maximum Lyapunov exponent", "speed [km/h]", "MLE [1/s]", tuple(mle), hlines=(0.0,)),
+        Panel(f"{model}: maximum Lyapunov exponent", "speed [km/h]", "MLE [1/s]", tuple(mle), hlines=(0.0,)),
     ]
     body = f"<h4>{esc(model)} model</h4>" + figs.add(
         f"nonlinear-{case}-{model}", panels,
@@ -898,7 +898,8 @@ def _metrics_section(metrics: list[Metric]) -> str:
     for m in metrics:
         rows.append(td(m.case) + td(m.model) + td(m.comparison) + td(m.analysis) + td(m.name)
                     + td("" if math.isnan(m.speed_kmh) else f"{m.speed_kmh:g}") + num(m.value) + num(m.tolerance)
-                    + td(m.unit) + f'<td class="{m.verdict}">{esc(m.verdict.upper())}</td>' + td(m.detail))
+                    + td(m.unit) + f'<td class="{m.verdict.replace("/", "")}">{esc(m.verdict.upper())}</td>'
+                    + td(m.detail))
     body = ("<h3>Tolerances</h3><p>Engine: Exudyn vs reference/exact. Modelling: reference/exact vs reference/paper. "
             "Sources are stated in <code>comparison/metrics.py</code>.</p>"
             + table(["analysis", "engine tolerance", "modelling tolerance"], tol_rows)

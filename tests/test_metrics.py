@@ -69,3 +69,14 @@ def test_verdicts_and_matrix():
     cells = verdict_matrix([m(0.5, 1.0, 60.0), m(2.0, 1.0, 70.0), m(math.nan, 1.0, 80.0)])
     (cell,) = cells
     assert (cell.verdict, cell.n_pass, cell.n_total, cell.worst_ratio) == ("fail", 1, 3, 2.0)
+
+
+def test_information_only_metrics_do_not_decide_a_verdict():
+    from comparison.metrics import NOT_APPLICABLE
+
+    info = Metric("c", "quarter", "engine", "poincare", "x", 170.0, 0.5, math.inf, "-", NOT_APPLICABLE, "", "a", "b")
+    ok = Metric("c", "quarter", "engine", "poincare", "x", 100.0, 0.5, 1.0, "-", "pass", "", "a", "b")
+    (cell,) = verdict_matrix([info, ok])
+    # the chaotic speed's trajectory distance (no tolerance can test it) is left out of the cell
+    assert (cell.verdict, cell.n_pass, cell.n_total) == ("pass", 1, 1)
+    assert verdict_matrix([info]) == []

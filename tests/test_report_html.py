@@ -93,6 +93,36 @@ def test_report_numbers_equal_the_stored_results(report: Path):
     assert "significant digits" in (report / "index.html").read_text(encoding="utf-8")
 
 
+def test_parameter_table_cells_are_single_values(report: Path):
+    """Every cell of the parameter table is one number or word, never a whole section."""
+    from reports.html import PARAMETER_SYMBOLS
+    from wagon.parameters import load_preset
+
+    params = load_preset("paper")
+    html = (report / "index.html").read_text(encoding="utf-8")
+    table = re.search(r'<table id="parameter-table">(.*?)</table>', html, re.S).group(1)
+    rows = re.findall(r"<tr>(.*?)</tr>", table, re.S)[1:]
+    assert rows
+    for row in rows:
+        cells = re.findall(r"<td>(.*?)</td>", row, re.S)
+        key, values = cells[1], cells[3:]
+        section, name = key.split(".")
+        assert hasattr(getattr(params, section), name), key  # a real field of wagon.parameters
+        for v in values:
+            assert "=" not in v and ";" not in v, (key, v)
+            assert re.fullmatch(r"-?[0-9.e+-]+|True|False|half|full", v), (key, v)
+    # every symbol names a real field (a renamed field cannot leave a stale row)
+    for section, name in PARAMETER_SYMBOLS:
+        assert hasattr(getattr(params, section), name), (section, name)
+
+
+def test_solver_table_shows_each_engines_stored_settings(report: Path):
+    html = (report / "index.html").read_text(encoding="utf-8")
+    table = re.search(r'<table id="solver-table">(.*?)</table>', html, re.S).group(1)
+    assert "method=rk44" in table and "method=rk4," in table
+    assert "engine default (not recorded)" not in table
+
+
 def _browser_available() -> bool:
     try:
         import playwright.sync_api  # noqa: F401

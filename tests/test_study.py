@@ -6,7 +6,16 @@ import dataclasses
 
 import pytest
 
-from comparison.study import EXUDYN, REF_PAPER, ROLES, default_config, plan_study, quick_config, tiny_config
+from comparison.study import (
+    EXUDYN,
+    REF_EXACT,
+    REF_PAPER,
+    ROLES,
+    default_config,
+    plan_study,
+    quick_config,
+    tiny_config,
+)
 
 
 def test_plans_are_pure_and_keys_stable():
@@ -17,7 +26,7 @@ def test_plans_are_pure_and_keys_stable():
 @pytest.mark.parametrize("make", [default_config, quick_config, tiny_config])
 def test_every_role_is_planned(make):
     plan = plan_study(make())
-    assert {p.role for p in plan.items} >= set(ROLES) - ({"bf_settled"} if not make().settled_speeds_kmh else set())
+    assert {p.role for p in plan.items} >= set(ROLES)
     # Exudyn never runs the reference-only analyses
     assert not plan.select(variant=EXUDYN, role="lyap_tangent")
     assert not plan.select(variant=EXUDYN, role="rosenstein")
@@ -27,11 +36,46 @@ def test_every_role_is_planned(make):
     assert all(q.task.seed_from == p.task.key for p, q in zip(chain, chain[1:], strict=False))
 
 
-def test_default_report_covers_both_cases_models_engines():
+def test_default_report_covers_every_case_model_engine():
     c = default_config()
-    assert [x.name for x in c.cases] == ["paper", "empty-wagon"] and c.models == ("quarter", "half")
+    assert [x.name for x in c.cases] == ["paper", "empty-wagon", "empty-wagon-large-irregularity"]
+    assert c.models == ("quarter", "half")
     assert set(c.figure_speeds_kmh) == {70.0, 75.0, 85.0, 100.0, 110.0, 120.0}
     assert min(c.grid_kmh) == 40.0 and max(c.grid_kmh) == 300.0
+    plan = plan_study(c)
+    # the contact-loss case runs both engines, never the paper kinematics
+    assert plan.select(case="empty-wagon-large-irregularity", variant=EXUDYN, role="lyap_benettin")
+    assert not plan.select(case="empty-wagon-large-irregularity", variant=REF_PAPER)
+
+
+def test_attractor_signals_start_on_the_orbit_of_their_speed():
+    plan = plan_study(quick_config())
+    items = plan.select(role="signals_orbit")
+    assert items
+    for p in items:
+        orbit = plan.find(p.case, p.model, p.variant, "orbit", p.speed_kmh)
+        assert orbit is not None and p.task.seed_from == orbit.task.key
+
+
+def test_every_task_records_its_engines_own_solver():
+    import dataclasses
+
+    from mbs_models.solver import DEFAULT_SOLVER
+    from reference_ode.model import ReferenceModel
+
+    # the engines' own defaults, read from the engines (the study states them, never changes them)
+    reference_default = next(f for f in dataclasses.fields(ReferenceModel) if f.name == "solver").default_factory()
+    for p in plan_study(quick_config()).items:
+        expected = DEFAULT_SOLVER if p.variant.engine == "exudyn" else reference_default
+        assert p.task.solver == expected, p.task.label()
+
+
+def test_exudyn_floquet_has_a_reference_with_the_same_monodromy_method():
+    c = quick_config()
+    plan = plan_study(c)
+    for p in plan.select(variant=EXUDYN, role="orbit"):
+        fd = plan.find(p.case, p.model, REF_EXACT, "orbit_fd", p.speed_kmh)
+        assert fd is not None and fd.task.settings.monodromy == p.task.settings.monodromy == "fd-central"
 
 
 @pytest.mark.parametrize(
