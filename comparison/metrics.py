@@ -448,6 +448,7 @@ def verdict_matrix(metrics: Iterable[Metric]) -> list[MatrixCell]:
     for key, ms in groups.items():
         ms = [m for m in ms if m.verdict != NOT_APPLICABLE]
         if not ms:
+            cells.append(MatrixCell(*key, NOT_APPLICABLE, 0, 0, math.nan))  # information only
             continue
         verdicts = [m.verdict for m in ms]
         worst = "fail" if "fail" in verdicts else "missing" if "missing" in verdicts else "pass"

@@ -246,9 +246,11 @@ def _verdict_section(metrics: list[Metric]) -> str:
                 r += td("not run", "missing")
                 continue
             text = f"{c.verdict.upper()} {c.n_pass}/{c.n_total}"
+            if c.verdict == "n/a":
+                text = "N/A (chaotic: information only)"
             if math.isfinite(c.worst_ratio):
                 text += f" (worst {fmt(c.worst_ratio, 2)} x tol)"
-            r += f'<td class="{c.verdict}" data-verdict="{c.verdict}">{esc(text)}</td>'
+            r += f'<td class="{c.verdict.replace("/", "")}" data-verdict="{c.verdict}">{esc(text)}</td>'
         rows.append(r)
     body = (
         '<p>Each cell: the worst verdict over all speeds of that metric, passes / metrics, and the worst '

@@ -79,4 +79,5 @@ def test_information_only_metrics_do_not_decide_a_verdict():
     (cell,) = verdict_matrix([info, ok])
     # the chaotic speed's trajectory distance (no tolerance can test it) is left out of the cell
     assert (cell.verdict, cell.n_pass, cell.n_total) == ("pass", 1, 1)
-    assert verdict_matrix([info]) == []
+    (only_info,) = verdict_matrix([info])
+    assert (only_info.verdict, only_info.n_total) == ("n/a", 0)
