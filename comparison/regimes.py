@@ -15,10 +15,13 @@ Two pieces of evidence are combined, and every threshold is stored in the
 2. **The sign of the largest Lyapunov exponent** (any method of
    :mod:`comparison.lyapunov`). With ``z = max(mle_zero_tol_per_s, 3 * uncertainty)``,
    a non-periodic set is **chaotic** when ``mle > z`` and **quasi-periodic**
-   when ``|mle| <= z`` (an invariant torus has a zero exponent). A clearly
-   negative exponent with scattered points, or no exponent at all, gives
-   ``"unresolved"``: the points are not yet on the attractor (transient) or the
-   evidence is missing.
+   when ``-mle_zero_tol_per_s <= mle <= z`` (an invariant torus has a zero
+   exponent; the band is one-sided below because a decaying transient's
+   finite-time exponent is negative, however uncertain). A negative exponent
+   below that with scattered points gives ``"unresolved"`` with the message
+   "unsettled transient" (the points are still contracting: classify the
+   settled brute-force result instead), and no exponent at all gives
+   ``"unresolved"`` (the evidence is missing).
 """
 
 from __future__ import annotations
@@ -143,9 +146,18 @@ def classify_regime(
     zero = max(mle_zero_tol_per_s, 3.0 * (mle_uncertainty_per_s if math.isfinite(mle_uncertainty_per_s) else 0.0))
     if mle_per_s > zero:
         return result("chaotic", 0, n_clusters, "")
-    if mle_per_s >= -zero:
+    # A torus has a zero exponent; a decaying transient has a negative one, and a finite-time estimate of it
+    # errs towards zero only from below (it is pulled towards the faster decays, never above the slowest).
+    # So the band is one-sided below: the uncertainty widens it only upwards, and an exponent below
+    # -mle_zero_tol_per_s is a transient however large its error bar (the paper preset: Benettin over 300
+    # periods gives -0.013 +- 0.007 1/s against the orbit's -0.0035 1/s; a symmetric band called it a torus).
+    if mle_per_s >= -mle_zero_tol_per_s:
         return result("quasi_periodic", 0, n_clusters, "")
-    return result("unresolved", 0, n_clusters, "not periodic but a negative exponent: transient not decayed")
+    return result(
+        "unresolved", 0, n_clusters,
+        f"unsettled transient: not periodic but a negative exponent ({mle_per_s:.3g} 1/s < "
+        f"-{mle_zero_tol_per_s:g}); the points still contract towards an attractor",
+    )
 
 
 def classify_brute_force(

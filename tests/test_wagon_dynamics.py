@@ -1,0 +1,91 @@
+"""Issue 4 on the real wagon: shooting over the speed range, Floquet vs linear modes, engines agree,
+the transient is not called quasi-periodic, and the empty wagon with large irregularity is chaotic.
+
+Independent answers: the paper preset's quarter model with paper kinematics is
+linear with closed contacts, so its Floquet multipliers are ``exp(lambda T)`` of
+the linear modes' eigenvalues (``linear_modes()``, a separate computation);
+the two engines integrate the same equations independently.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from comparison import orbits
+from comparison.bifurcation import brute_force
+from comparison.lyapunov import mle_benettin
+from comparison.regimes import classify_brute_force
+from comparison.registry import build_model
+from wagon.model import kmh_to_m_s
+from wagon.parameters import load_preset
+
+PAPER = load_preset("paper")
+LARGE = load_preset("empty-wagon-large-irregularity")
+
+
+def test_paper_quarter_orbits_converge_40_to_300_kmh_with_multipliers_of_the_linear_modes():
+    model = build_model("reference", PAPER, "quarter")
+    lam = model.linear_modes().eigenvalues
+    speeds = np.arange(40.0, 300.0 + 1e-9, 20.0)
+    branch = orbits.continue_orbits(model, [kmh_to_m_s(v) for v in speeds], locate=False)
+    assert all(o.converged for o in branch.orbits), branch.message
+    assert branch.bifurcations == ()
+    for o in branch.orbits:
+        expected = np.sort(np.exp(lam.real * o.period_s))[::-1]
+        got = np.sort(np.abs(o.multipliers))[::-1][::2]  # one of each conjugate pair
+        # RK4 at h <= 1e-4 s: the stiff, heavily damped wheelset modes (|mu| ~ 1e-3) carry a relative error
+        # ~1e-3 of exp(lambda T) (measured at most 1.2e-3 over 40-300 km/h); the car-body modes ~1e-9
+        assert got == pytest.approx(expected, rel=2e-3)
+        assert got[0] == pytest.approx(expected[0], abs=1e-8)
+        # the slowest decay -zeta omega of the 0.219 Hz car-body mode (DESIGN/paper preset): -0.003515 1/s
+        assert o.mle_per_s == pytest.approx(float(np.max(lam.real)), rel=1e-4)
+
+
+def test_short_transient_on_paper_is_an_unsettled_transient_not_a_torus():
+    model = build_model("reference", PAPER, "quarter")
+    v = kmh_to_m_s(100.0)
+    short = brute_force(model, v, None, transient_periods=100, n_samples=30, samples_per_period=32, mode="fixed")
+    lyap = mle_benettin(model, v, transient_periods=100, n_periods=300, n_blocks=6)
+    regime = classify_brute_force(short, lyap)
+    # the points spread (the 0.22/0.56 Hz car-body modes decay over ~1000 s) ...
+    assert regime.n_clusters > 1
+    # ... but the exponent is negative: Benettin's finite-time estimate lies below the orbit's -0.0035 1/s
+    assert lyap.mle_per_s < -1e-3
+    assert regime.regime == "unresolved" and "unsettled transient" in regime.message
+
+
+def test_large_irregularity_is_chaotic_at_170_kmh_and_periodic_at_100_kmh():
+    model = build_model("reference", LARGE, "quarter")
+    inside = mle_benettin(model, kmh_to_m_s(170.0), transient_periods=200, n_periods=500, n_blocks=5)
+    outside = mle_benettin(model, kmh_to_m_s(100.0), transient_periods=200, n_periods=500, n_blocks=5)
+    # measured (300 + 1000 periods): +5.82 +- 0.16 1/s at 170 km/h, -0.210 +- 0.004 at 100 km/h
+    assert inside.mle_per_s > 3.0 * inside.uncertainty_per_s + 1.0
+    assert outside.mle_per_s < 0.0
+    # no period-1 orbit with contact loss inside the chaotic range is found by shooting from a transient,
+    # while at 100 km/h it is (|mu_max| = 0.921, contact closed)
+    o = orbits.shoot_orbit(model, kmh_to_m_s(100.0), orbits.seed_from_static(model, kmh_to_m_s(100.0), 20)[0])
+    assert o.converged and o.stable
+    assert o.mle_per_s == pytest.approx(outside.mle_per_s, abs=5.0 * outside.uncertainty_per_s)
+
+
+@pytest.mark.slow
+def test_exudyn_floquet_and_benettin_agree_with_the_reference():
+    v = kmh_to_m_s(100.0)
+    ref = build_model("reference", PAPER, "quarter", kinematics="exact")
+    exu = build_model("exudyn", PAPER, "quarter")
+    seed = orbits.seed_from_static(ref, v, 20)[0]
+    a = orbits.shoot_orbit(ref, v, seed, monodromy="fd-central")
+    b = orbits.shoot_orbit(exu, v, seed, monodromy="fd-central")
+    t = orbits.shoot_orbit(ref, v, seed, monodromy="tangent")
+    assert a.converged and b.converged and t.converged
+    # engine error (same FD step): measured 1e-8 in |mu_max|; method error (FD vs tangent): 2e-9
+    assert abs(abs(b.multipliers[0]) - abs(a.multipliers[0])) < 1e-7
+    assert abs(abs(a.multipliers[0]) - abs(t.multipliers[0])) < 1e-7
+    assert b.mle_per_s == pytest.approx(t.mle_per_s, rel=1e-4)
+    chaotic = mle_benettin(build_model("exudyn", LARGE, "quarter"), kmh_to_m_s(170.0), transient_periods=200,
+                           n_periods=500, n_blocks=5)
+    assert chaotic.mle_per_s > 3.0 * chaotic.uncertainty_per_s + 1.0
+    assert math.isfinite(chaotic.mle_per_s)
