@@ -38,7 +38,7 @@ def test_paper_quarter_orbits_converge_40_to_300_kmh_with_multipliers_of_the_lin
         got = np.sort(np.abs(o.multipliers))[::-1][::2]  # one of each conjugate pair
         # RK4 at h <= 1e-4 s: the stiff, heavily damped wheelset modes (|mu| ~ 1e-3) carry a relative error
         # ~1e-3 of exp(lambda T) (measured at most 1.2e-3 over 40-300 km/h); the car-body modes ~1e-9
-        assert got == pytest.approx(expected, rel=2e-3)
+        assert got == pytest.approx(expected, rel=2e-3, abs=1e-8)  # abs: |mu| ~ 1e-9 at 40 km/h
         assert got[0] == pytest.approx(expected[0], abs=1e-8)
         # the slowest decay -zeta omega of the 0.219 Hz car-body mode (DESIGN/paper preset): -0.003515 1/s
         assert o.mle_per_s == pytest.approx(float(np.max(lam.real)), rel=1e-4)
