@@ -7,6 +7,11 @@ Integrators
 ``N = steps_per_period(T, solver.max_step_s)``, on the grid ``t0 + k h``.
 Outputs off the grid are reached by a partial step from the last grid point.
 
+``solver.method = "dop853-numba"``: the compiled adaptive DOP853 of
+``reference_ode.dop853`` (Hairer's error control) with ``solver.rtol`` and
+``solver.atol``; every step that would pass an output time or a wheel's
+entry into the irregularity is shortened to end on it.
+
 ``solver.method = "dop853"``: scipy's adaptive DOP853 with ``solver.rtol`` and
 ``solver.atol``, restarted at every wheel's entry into the irregularity
 (where ``eta''`` jumps), for verification.
@@ -50,7 +55,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from reference_ode import kernels
+from reference_ode import dop853, kernels
 from reference_ode.matrices import GROUND, Matrices, Topology, assemble, topology
 from reference_ode.newton import newton
 from wagon.model import (
@@ -77,7 +82,7 @@ from wagon.track import forcing_period_s, wheel_offsets_m
 STATIC_TOL = 1.0e-9
 _NEWTON_TARGET = 1.0e-13
 
-_METHODS = ("rk4", "dop853")
+_METHODS = ("rk4", "dop853", "dop853-numba")
 
 
 def make_system(params: WagonParameters, model: str, kinematics: str, *, flat: bool = False) -> kernels.System:
@@ -123,6 +128,22 @@ class ReferenceModel:
 
     Build with :func:`reference_ode.build_model`. Pure: every call depends
     only on the construction arguments and its own arguments.
+
+    Which ``solver.method``:
+
+    - ``"rk4"`` (default): fixed step ``T / N``, the same steps at every speed
+      and call, so finite-difference monodromies and the tangent flow
+      (``flow_tangent``, always RK4) are derivatives of exactly the map being
+      iterated. Error ~1e-8 of the motion at 1e-4 s with contact closed (table
+      above); order 4 only.
+    - ``"dop853-numba"``: compiled adaptive DOP853 for long brute-force runs
+      where the accuracy must be stated by a tolerance: at ``rtol = 1e-8``
+      (``atol = 1e-10``) it matches scipy's DOP853 at the same tolerance
+      (error ~1e-9 of the motion at 300 km/h over 10 periods) at about 90 ns
+      per right-hand side (some 100x the plain scipy baseline). Its steps
+      depend on the state, so do not finite-difference through it below ~rtol.
+    - ``"dop853"``: scipy's DOP853 on the compiled right-hand side, ~100x
+      slower; the independent check of the other two.
     """
 
     params: WagonParameters
@@ -267,6 +288,8 @@ class ReferenceModel:
             raise ValueError("t_eval: expected finite sorted times >= t0")
         if self.solver.method == "dop853":
             return self._simulate_dop853(y0, t_eval, speed, float(t0))
+        if self.solver.method == "dop853-numba":
+            return self._simulate_dop853_numba(y0, t_eval, speed, float(t0))
         out_y = np.empty((t_eval.size, 2 * self.n_dof))
         out_f = np.empty((t_eval.size, self.n_wheels))
         h = self.step_size(speed)
@@ -302,12 +325,21 @@ class ReferenceModel:
                 else:
                     out[r] = np.nan
                     codes[r] = kernels.BLOWUP
+        elif self.solver.method == "dop853-numba":
+            t_end = float(t0) + float(duration)
+            codes = dop853.flow_rows(
+                self._system, y0s, float(t0), t_end, dop853.wheel_entry_breaks(self._system, speed, float(t0), t_end),
+                speed, self.solver.rtol, self.solver.atol, out)
         else:
             n_steps, last = self._grid(float(duration), self.step_size(speed))
             codes = kernels.flow_rk4(
                 self._system, y0s, float(t0), self.step_size(speed), n_steps, last, speed, out)
         failed = np.flatnonzero(codes != kernels.OK)
         if failed.size:
+            if np.any(codes == dop853.SOLVER_FAILURE):
+                stuck = np.flatnonzero(codes == dop853.SOLVER_FAILURE).tolist()
+                return FlowResult(y=out, status=Status.SOLVER_FAILURE,
+                                  message=f"rows {failed.tolist()} failed (set to NaN); step size underflow in {stuck}")
             return FlowResult(y=out, status=Status.BLOWUP, message=f"rows {failed.tolist()} blew up (set to NaN)")
         return FlowResult(y=out, status=Status.SUCCESS)
 
@@ -328,6 +360,30 @@ class ReferenceModel:
         n_steps, last = self._grid(float(duration), h)
         y1, Q1, code = kernels.flow_tangent_rk4(self._system, y0, Q0, float(t0), h, n_steps, last, speed)
         return y1, Q1, (Status.SUCCESS if code == kernels.OK else Status.BLOWUP)
+
+    def _simulate_dop853_numba(self, y0: np.ndarray, t_eval: np.ndarray, speed: float, t0: float) -> Trajectory:
+        """Compiled adaptive DOP853 (``reference_ode.dop853``), stopping at wheel entries and at ``t_eval``."""
+        res = dop853.run(self._system, y0, t0, t_eval, speed, self.solver.rtol, self.solver.atol)
+        n_ok = res.y.shape[0]
+        status, message = Status.SUCCESS, ""
+        if res.code == kernels.BLOWUP:
+            status = Status.BLOWUP
+            message = f"state left |y| <= {BLOWUP_BOUND:g} or became non-finite before t = {t_eval[n_ok]:.6g} s"
+        elif res.code == dop853.SOLVER_FAILURE:
+            status = Status.SOLVER_FAILURE
+            message = (f"compiled DOP853: step size underflow (or {dop853.MAX_STEPS} steps) "
+                       f"before t = {t_eval[n_ok]:.6g} s")
+        forces = np.empty((n_ok, self.n_wheels))
+        for i in range(n_ok):
+            kernels.contact_forces(self._system, float(t_eval[i]), res.y[i], speed, forces[i])
+        return Trajectory(
+            t=t_eval[:n_ok].copy(),
+            y=res.y,
+            contact_forces=forces,
+            status=status,
+            state_names=self.state_names,
+            message=message,
+        )
 
     def _simulate_dop853(self, y0: np.ndarray, t_eval: np.ndarray, speed: float, t0: float) -> Trajectory:
         """Adaptive DOP853, restarted at each wheel's entry into the irregularity."""

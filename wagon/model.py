@@ -84,8 +84,8 @@ class SolverSettings:
     Parameters
     ----------
     method
-        Reference: ``"rk4"`` (compiled fixed step) or ``"dop853"`` (scipy,
-        adaptive). Exudyn: ``"rk44"``, ``"dopri5"`` or ``"genalpha"``.
+        Reference: ``"rk4"`` (compiled fixed step), ``"dop853-numba"``
+        (compiled, adaptive) or ``"dop853"`` (scipy, adaptive). Exudyn: ``"rk44"``, ``"dopri5"`` or ``"genalpha"``.
     max_step_s
         Upper bound on the fixed step [s]. The step actually used is
         ``T / ceil(T / max_step_s)`` so that it divides the forcing period
