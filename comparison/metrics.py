@@ -514,7 +514,8 @@ def paper_claims(plan: StudyPlan, store: ResultStore, case: str = "paper") -> li
     if case not in [x.name for x in c.cases]:
         return []
     claims: list[Claim] = []
-    grid = sorted(c.grid_kmh)
+    # the shooting chain also runs the figure speeds (75, 85 km/h are not on the 10 km/h grid)
+    grid = sorted(set(c.grid_kmh) | set(c.figure_speeds_kmh))
 
     def orbit_evidence(model: str, speeds: Iterable[float]) -> tuple[bool, str]:
         parts, all_stable = [], True
