@@ -8,6 +8,7 @@ seconds, to check that the script runs; its times mean nothing).
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 import subprocess
@@ -162,8 +163,11 @@ def _bifurcation_settings(scale: Scale):
     )
 
 
-def _sweep_wall_s(speeds_kmh: tuple[float, ...], scale: Scale, workers: int) -> tuple[float, int, int]:
-    """Wall time [s] of the brute-force sweep over ``speeds_kmh`` into an empty store; (wall, n_ok, n_tasks)."""
+def _sweep_wall_s(speeds_kmh: tuple[float, ...], scale: Scale, workers: int, solver=None) -> tuple[float, int, int]:
+    """Wall time [s] of the brute-force sweep over ``speeds_kmh`` into an empty store; (wall, n_ok, n_tasks).
+
+    ``solver`` (``SolverSettings`` or ``None``: the engine's default) is set on every task.
+    """
     from comparison.store import ResultStore
     from comparison.sweep import plan_speed_sweep, run_tasks
 
@@ -171,6 +175,8 @@ def _sweep_wall_s(speeds_kmh: tuple[float, ...], scale: Scale, workers: int) -> 
         [v / 3.6 for v in speeds_kmh], engine="reference", model="quarter", kinematics="paper",
         params=_params(), bifurcation=_bifurcation_settings(scale), continuation="off",
     )
+    if solver is not None:
+        tasks = [dataclasses.replace(task, solver=solver) for task in tasks]
     with tempfile.TemporaryDirectory(prefix="wagon-bench-") as tmp:
         t0 = time.perf_counter()
         report = run_tasks(tasks, ResultStore(tmp), workers=workers, progress=False)
@@ -188,31 +194,43 @@ def _rel_error(q: np.ndarray, q_true: np.ndarray, q_static: np.ndarray) -> float
 
 
 def workload_brute_force(scale: Scale) -> list[Row]:
-    """Reference brute force vs scipy DOP853 on a plain-Python RHS; the whole diagram on 2 workers."""
+    """Reference brute force vs scipy DOP853 on a plain-Python RHS; the whole diagram on 2 workers.
+
+    Ours is the compiled DOP853 (``method="dop853-numba"``) at the baseline's tolerances, so the
+    two do the same computation; the fixed-step RK4 the sweeps default to is a row for the record.
+    """
     from benchmarks.baseline import baseline_samples
     from comparison.bifurcation import brute_force
+    from reference_ode import dop853
     from wagon.model import SolverSettings
 
     _warm_reference()
     params = _params()
-    ours_model = _reference()
+    ours_solver = SolverSettings(method="dop853-numba", rtol=BASELINE_RTOL, atol=BASELINE_ATOL)
+    ours_model = _reference(ours_solver)
+    rk4_model = _reference()
     truth_model = _reference(SolverSettings(method="dop853", rtol=TRUTH_RTOL, atol=TRUTH_ATOL))
     eq = ours_model.static_equilibrium()
     y0, q_static = eq.state(), eq.q
+    ours_model.simulate(y0, np.array([0.0, 0.01]), 300.0 / 3.6)  # compile (or load) the DOP853 loops, untimed
     total_periods = scale.transient_periods + scale.sampled_periods
     n = ours_model.n_dof
-    base_s, ours_s, err_base, err_ours, calls, ns_step, us_call = [], [], [], [], [], [], []
+    base_s, ours_s, rk4_s = [], [], []
+    err_base, err_ours, err_rk4 = [], [], []
+    calls, ours_calls, us_call, ns_call, ns_step = [], [], [], [], []
     for kmh in scale.baseline_speeds_kmh:
         v = kmh / 3.6
         T = params.track.irregularity_wavelength_m / v
-        t0 = time.perf_counter()
-        res = brute_force(ours_model, v, transient_periods=scale.transient_periods,
-                          n_samples=scale.sampled_periods, samples_per_period=1)
-        ours_s.append(time.perf_counter() - t0)
-        # profile: wall per RK4 step of ours (statics and sampling included, so an upper bound)
-        ns_step.append(ours_s[-1] / (total_periods * T / ours_model.step_size(v)) * 1e9)
-        if not res.status.ok:
-            raise RuntimeError(f"reference brute force failed at {kmh:g} km/h: {res.message}")
+        for model, times in ((ours_model, ours_s), (rk4_model, rk4_s)):
+            t0 = time.perf_counter()
+            res = brute_force(model, v, transient_periods=scale.transient_periods,
+                              n_samples=scale.sampled_periods, samples_per_period=1)
+            times.append(time.perf_counter() - t0)
+            if not res.status.ok:
+                raise RuntimeError(f"reference brute force ({model.solver.method}) failed at {kmh:g} km/h: "
+                                   f"{res.message}")
+        # profile: wall per RK4 step and per compiled-DOP853 RHS call (statics and sampling included)
+        ns_step.append(rk4_s[-1] / (total_periods * T / rk4_model.step_size(v)) * 1e9)
         # Baseline and accuracy on the first `baseline_periods` Poincare sections from static equilibrium.
         ts = T * np.arange(1, scale.baseline_periods + 1)
         t0 = time.perf_counter()
@@ -221,49 +239,76 @@ def workload_brute_force(scale: Scale) -> list[Row]:
         base_s.append(wall_b * total_periods / scale.baseline_periods)
         us_call.append(wall_b / n_calls * 1e6)
         calls.append(n_calls / scale.baseline_periods)
+        counted = dop853.run(ours_model._system, y0, 0.0, ts, v, BASELINE_RTOL, BASELINE_ATOL)
+        ours_calls.append(counted.n_rhs / scale.baseline_periods)
+        ns_call.append(ours_s[-1] / (ours_calls[-1] * total_periods) * 1e9)
         truth = truth_model.simulate(y0, ts, v)
         ours = ours_model.simulate(y0, ts, v)
-        if not (ok and truth.status.ok and ours.status.ok):
+        rk4 = rk4_model.simulate(y0, ts, v)
+        if not (ok and truth.status.ok and ours.status.ok and rk4.status.ok):
             raise RuntimeError(f"accuracy runs failed at {kmh:g} km/h")
         err_base.append(_rel_error(yb[:, :n], truth.y[:, :n], q_static))
         err_ours.append(_rel_error(ours.y[:, :n], truth.y[:, :n], q_static))
-    base_mean, ours_mean = float(np.mean(base_s)), float(np.mean(ours_s))
+        err_rk4.append(_rel_error(rk4.y[:, :n], truth.y[:, :n], q_static))
+    base_mean, ours_mean, rk4_mean = float(np.mean(base_s)), float(np.mean(ours_s)), float(np.mean(rk4_s))
     speedup = ratio_or_none(base_mean, ours_mean)
-    e_b, e_o = max(err_base), max(err_ours)
+    e_b, e_o, e_r = max(err_base), max(err_ours), max(err_rk4)
     accurate = e_o <= e_b
     speeds = ", ".join(f"{v:g}" for v in scale.baseline_speeds_kmh)
+    accuracy = (
+        f"Accuracy: displacements at the first {scale.baseline_periods} Poincare sections vs DOP853 rtol "
+        f"{TRUTH_RTOL:g} atol {TRUTH_ATOL:g} (scipy, compiled RHS, restarted at wheel entries), max error / max "
+        f"motion over the speeds"
+    )
     notes_a = (
         f"Speeds {speeds} km/h; {total_periods} periods each from static equilibrium ({scale.transient_periods} "
-        f"discarded, {scale.sampled_periods} stroboscopic samples). Ours measured over the whole run; the baseline "
-        f"timed over the first {scale.baseline_periods} periods and extrapolated linearly to {total_periods} "
-        f"({np.mean(calls):.0f} RHS calls per period). Accuracy: displacements at the first "
-        f"{scale.baseline_periods} Poincare sections vs DOP853 rtol {TRUTH_RTOL:g} (reference engine, compiled RHS, "
-        f"restarted at wheel entries), max error / max motion: ours {e_o:.2g}, baseline {e_b:.2g} "
-        f"({'ours equal or better' if accurate else 'ours LESS accurate than the baseline'}). Per speed: "
-        + "; ".join(f"{v:g} km/h base {b:.3g} s ours {o:.3g} s ({b / o:.0f}x)"
-                    for v, b, o in zip(scale.baseline_speeds_kmh, base_s, ours_s, strict=True))
-        + f". Profile: ours {np.mean(ns_step):.0f} ns per RK4 step (4 compiled RHS evaluations, fixed "
-        f"h <= 1e-4 s); the baseline {np.mean(us_call):.1f} us per plain-Python RHS call (solve_ivp overhead "
-        "included). Met requires the speed-up AND ours at least as accurate."
+        f"discarded, {scale.sampled_periods} stroboscopic samples). Ours: reference_ode.dop853 (numba, "
+        f"Hairer's DOP853 error control) at the baseline's rtol {BASELINE_RTOL:g}, atol {BASELINE_ATOL:g}, "
+        f"steps ending on each sample and wheel entry; measured over the whole run. The baseline timed over "
+        f"the first {scale.baseline_periods} periods and extrapolated linearly to {total_periods} "
+        f"({np.mean(calls):.0f} RHS calls per period; ours {np.mean(ours_calls):.0f}). {accuracy}: ours "
+        f"{e_o:.2g}, baseline {e_b:.2g} ({'ours equal or better' if accurate else 'ours LESS accurate'}). Per "
+        "speed: "
+        + "; ".join(f"{v:g} km/h base {b:.3g} s ours {o:.3g} s ({b / o:.0f}x), error ours {eo:.2g} base {eb:.2g}"
+                    for v, b, o, eo, eb in zip(scale.baseline_speeds_kmh, base_s, ours_s, err_ours, err_base,
+                                                strict=True))
+        + f". Profile: ours {np.mean(ns_call):.0f} ns per compiled RHS call all included; the baseline "
+        f"{np.mean(us_call):.1f} us per plain-Python RHS call (solve_ivp overhead included). Met requires the "
+        "speed-up AND ours at least as accurate."
     )
     row_a = Row(
         workload="1a brute force per speed", unit="s/speed",
         baseline=base_mean, baseline_label=f"scipy DOP853 rtol {BASELINE_RTOL:g}, plain-Python RHS (extrapolated)",
-        ours=ours_mean, ours_label="reference_ode compiled RK4, h <= 1e-4 s",
+        ours=ours_mean, ours_label=f"reference_ode compiled DOP853 (dop853-numba), rtol {BASELINE_RTOL:g}",
         ratio=speedup, ratio_meaning="baseline / ours (speed-up)",
         target=Target("ratio", ">=", TARGET_BRUTE_SPEEDUP, f">= {TARGET_BRUTE_SPEEDUP:g}x, equal accuracy"),
         notes=notes_a, condition_met=accurate,
     )
-    wall, n_ok, n_tasks = _sweep_wall_s(scale.diagram_speeds_kmh, scale, workers=2)
+    row_rk4 = Row(
+        workload="1a' brute force per speed, RK4 (record)", unit="s/speed",
+        baseline=base_mean, baseline_label=f"scipy DOP853 rtol {BASELINE_RTOL:g}, plain-Python RHS (extrapolated)",
+        ours=rk4_mean, ours_label="reference_ode compiled RK4, h <= 1e-4 s (the sweeps' default)",
+        ratio=ratio_or_none(base_mean, rk4_mean), ratio_meaning="baseline / ours (speed-up)",
+        target=None,
+        notes=(f"Same runs as 1a with the fixed-step RK4. {accuracy}: RK4 {e_r:.2g}, baseline {e_b:.2g} "
+               f"({'equal or better' if e_r <= e_b else 'LESS accurate than the baseline'}). Per speed: "
+               + "; ".join(f"{v:g} km/h {o:.3g} s, error {e:.2g}"
+                           for v, o, e in zip(scale.baseline_speeds_kmh, rk4_s, err_rk4, strict=True))
+               + f". Profile: {np.mean(ns_step):.0f} ns per RK4 step (4 compiled RHS evaluations)."),
+    )
+    wall, n_ok, n_tasks = _sweep_wall_s(scale.diagram_speeds_kmh, scale, workers=2, solver=ours_solver)
     row_b = Row(
         workload=f"1b whole diagram, {n_tasks} speeds", unit="s",
         baseline=PAPER_DIAGRAM_S, baseline_label="the paper's reported time (other code and machine: context only)",
-        ours=wall, ours_label="comparison.sweep.run_tasks, 2 spawn workers, empty store",
+        ours=wall, ours_label=(f"comparison.sweep.run_tasks, 2 spawn workers, empty store, compiled DOP853 "
+                               f"rtol {BASELINE_RTOL:g} (as 1a)"),
         ratio=ratio_or_none(PAPER_DIAGRAM_S, wall), ratio_meaning="paper / ours (context, not like for like)",
         target=Target("ours", "<=", TARGET_DIAGRAM_S, f"<= {TARGET_DIAGRAM_S:g} s"),
-        notes=f"{n_ok}/{n_tasks} speeds ok; wall time includes starting the workers and writing every result.",
+        notes=(f"{n_ok}/{n_tasks} speeds ok; integrator: reference_ode dop853-numba at rtol {BASELINE_RTOL:g}, "
+               f"atol {BASELINE_ATOL:g} (set on every task; the sweeps' default is RK4, row 1a'); wall time "
+               "includes starting the workers and writing every result."),
     )
-    return [row_a, row_b]
+    return [row_a, row_rk4, row_b]
 
 
 # -- workload 2 --------------------------------------------------------------------------------------

@@ -140,7 +140,7 @@ class ReferenceModel:
       where the accuracy must be stated by a tolerance: at ``rtol = 1e-8``
       (``atol = 1e-10``) it matches scipy's DOP853 at the same tolerance
       (error ~1e-9 of the motion at 300 km/h over 10 periods) at about 90 ns
-      per right-hand side (some 100x the plain scipy baseline). Its steps
+      per right-hand side (~155x the plain scipy baseline, benchmarks workload 1). Its steps
       depend on the state, so do not finite-difference through it below ~rtol.
     - ``"dop853"``: scipy's DOP853 on the compiled right-hand side, ~100x
       slower; the independent check of the other two.
