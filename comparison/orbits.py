@@ -59,10 +59,16 @@ DEFAULT_TOL = 1.0e-10
 #: differences: h ~ eps^(1/2) ~ 1.5e-8 (Nocedal & Wright, Numerical Optimization, 2nd ed., Sec. 8.1).
 FD_REL_STEP = {"fd-central": 1.0e-6, "fd-forward": 1.0e-8}
 
-#: Floor of the finite-difference scale ``max(|x_j|, min_scale)`` in SI units:
-#: 1 mm (or 1 mm/s, 1 mrad): coordinates that happen to be near zero still get
-#: a step proportionate to the motions of the wagon.
-FD_MIN_SCALE = 1.0e-3
+#: Floor of the finite-difference scale ``max(|x_j|, min_scale)`` in SI units
+#: (0.1 m, 0.1 m/s, 0.1 rad). The flow's round-off is absolute, set by the largest
+#: state (the car body's ~0.8 m static deflection: ~1e-14 after a period), not by
+#: each coordinate, so a near-zero velocity must not get a step far below ~1e-7.
+#: Measured against the exact tangent (reference/exact, paper quarter at 100 and
+#: 200 km/h, half at 100, empty-wagon-large-irregularity at 100; central, rel 1e-6):
+#: floor 1e-3 (h = 1e-9) gave max|dM| ~1e-5 and multiplier errors ~3e-6; floor 0.1
+#: (h >= 1e-7) gives max|dM| 1.5e-7..1e-6 and multiplier errors 1e-8..7e-8; floor 1
+#: (h >= 1e-6) lets truncation grow again (max|dM| up to 1e-4).
+FD_MIN_SCALE = 1.0e-1
 
 #: A multiplier with ``|Im mu| <= COMPLEX_TOL * |mu|`` is taken as real when classifying a crossing.
 COMPLEX_TOL = 1.0e-6
