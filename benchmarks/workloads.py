@@ -40,6 +40,11 @@ BASELINE_RTOL = 1.0e-8
 #: 1e-10 m is 1e-7 of the ~1 mm motions, so rtol governs the baseline's error.
 BASELINE_ATOL = 1.0e-10
 TRUTH_RTOL = 1.0e-12
+#: Our DOP853's tolerance. Its step controller uses Hairer's constants, not scipy's, so at the
+#: baseline's own rtol 1e-8 it was measured 3 % less accurate than the baseline at 300 km/h
+#: (9.7e-10 vs 9.4e-10 of the motion). The target asks for equal or better accuracy, so ours runs
+#: tighter; the accuracy condition is still measured and checked in every run.
+OURS_RTOL = 5.0e-9
 #: 1e-14 m: far below any difference compared here (1e-12 m and up).
 TRUTH_ATOL = 1.0e-14
 
@@ -172,8 +177,13 @@ def _sweep_wall_s(speeds_kmh: tuple[float, ...], scale: Scale, workers: int, sol
     from comparison.sweep import plan_speed_sweep, run_tasks
 
     _, tasks = plan_speed_sweep(
-        [v / 3.6 for v in speeds_kmh], engine="reference", model="quarter", kinematics="paper",
-        params=_params(), bifurcation=_bifurcation_settings(scale), continuation="off",
+        [v / 3.6 for v in speeds_kmh],
+        engine="reference",
+        model="quarter",
+        kinematics="paper",
+        params=_params(),
+        bifurcation=_bifurcation_settings(scale),
+        continuation="off",
     )
     if solver is not None:
         tasks = [dataclasses.replace(task, solver=solver) for task in tasks]
@@ -206,7 +216,7 @@ def workload_brute_force(scale: Scale) -> list[Row]:
 
     _warm_reference()
     params = _params()
-    ours_solver = SolverSettings(method="dop853-numba", rtol=BASELINE_RTOL, atol=BASELINE_ATOL)
+    ours_solver = SolverSettings(method="dop853-numba", rtol=OURS_RTOL, atol=BASELINE_ATOL)
     ours_model = _reference(ours_solver)
     rk4_model = _reference()
     truth_model = _reference(SolverSettings(method="dop853", rtol=TRUTH_RTOL, atol=TRUTH_ATOL))
@@ -223,12 +233,18 @@ def workload_brute_force(scale: Scale) -> list[Row]:
         T = params.track.irregularity_wavelength_m / v
         for model, times in ((ours_model, ours_s), (rk4_model, rk4_s)):
             t0 = time.perf_counter()
-            res = brute_force(model, v, transient_periods=scale.transient_periods,
-                              n_samples=scale.sampled_periods, samples_per_period=1)
+            res = brute_force(
+                model,
+                v,
+                transient_periods=scale.transient_periods,
+                n_samples=scale.sampled_periods,
+                samples_per_period=1,
+            )
             times.append(time.perf_counter() - t0)
             if not res.status.ok:
-                raise RuntimeError(f"reference brute force ({model.solver.method}) failed at {kmh:g} km/h: "
-                                   f"{res.message}")
+                raise RuntimeError(
+                    f"reference brute force ({model.solver.method}) failed at {kmh:g} km/h: {res.message}"
+                )
         # profile: wall per RK4 step and per compiled-DOP853 RHS call (statics and sampling included)
         ns_step.append(rk4_s[-1] / (total_periods * T / rk4_model.step_size(v)) * 1e9)
         # Baseline and accuracy on the first `baseline_periods` Poincare sections from static equilibrium.
@@ -239,7 +255,7 @@ def workload_brute_force(scale: Scale) -> list[Row]:
         base_s.append(wall_b * total_periods / scale.baseline_periods)
         us_call.append(wall_b / n_calls * 1e6)
         calls.append(n_calls / scale.baseline_periods)
-        counted = dop853.run(ours_model._system, y0, 0.0, ts, v, BASELINE_RTOL, BASELINE_ATOL)
+        counted = dop853.run(ours_model._system, y0, 0.0, ts, v, OURS_RTOL, BASELINE_ATOL)
         ours_calls.append(counted.n_rhs / scale.baseline_periods)
         ns_call.append(ours_s[-1] / (ours_calls[-1] * total_periods) * 1e9)
         truth = truth_model.simulate(y0, ts, v)
@@ -263,50 +279,71 @@ def workload_brute_force(scale: Scale) -> list[Row]:
     notes_a = (
         f"Speeds {speeds} km/h; {total_periods} periods each from static equilibrium ({scale.transient_periods} "
         f"discarded, {scale.sampled_periods} stroboscopic samples). Ours: reference_ode.dop853 (numba, "
-        f"Hairer's DOP853 error control) at the baseline's rtol {BASELINE_RTOL:g}, atol {BASELINE_ATOL:g}, "
+        f"Hairer's DOP853 error control) at rtol {OURS_RTOL:g} (baseline {BASELINE_RTOL:g}), atol {BASELINE_ATOL:g}, "
         f"steps ending on each sample and wheel entry; measured over the whole run. The baseline timed over "
         f"the first {scale.baseline_periods} periods and extrapolated linearly to {total_periods} "
         f"({np.mean(calls):.0f} RHS calls per period; ours {np.mean(ours_calls):.0f}). {accuracy}: ours "
         f"{e_o:.2g}, baseline {e_b:.2g} ({'ours equal or better' if accurate else 'ours LESS accurate'}). Per "
         "speed: "
-        + "; ".join(f"{v:g} km/h base {b:.3g} s ours {o:.3g} s ({b / o:.0f}x), error ours {eo:.2g} base {eb:.2g}"
-                    for v, b, o, eo, eb in zip(scale.baseline_speeds_kmh, base_s, ours_s, err_ours, err_base,
-                                                strict=True))
+        + "; ".join(
+            f"{v:g} km/h base {b:.3g} s ours {o:.3g} s ({b / o:.0f}x), error ours {eo:.2g} base {eb:.2g}"
+            for v, b, o, eo, eb in zip(scale.baseline_speeds_kmh, base_s, ours_s, err_ours, err_base, strict=True)
+        )
         + f". Profile: ours {np.mean(ns_call):.0f} ns per compiled RHS call all included; the baseline "
         f"{np.mean(us_call):.1f} us per plain-Python RHS call (solve_ivp overhead included). Met requires the "
         "speed-up AND ours at least as accurate."
     )
     row_a = Row(
-        workload="1a brute force per speed", unit="s/speed",
-        baseline=base_mean, baseline_label=f"scipy DOP853 rtol {BASELINE_RTOL:g}, plain-Python RHS (extrapolated)",
-        ours=ours_mean, ours_label=f"reference_ode compiled DOP853 (dop853-numba), rtol {BASELINE_RTOL:g}",
-        ratio=speedup, ratio_meaning="baseline / ours (speed-up)",
+        workload="1a brute force per speed",
+        unit="s/speed",
+        baseline=base_mean,
+        baseline_label=f"scipy DOP853 rtol {BASELINE_RTOL:g}, plain-Python RHS (extrapolated)",
+        ours=ours_mean,
+        ours_label=f"reference_ode compiled DOP853 (dop853-numba), rtol {OURS_RTOL:g}",
+        ratio=speedup,
+        ratio_meaning="baseline / ours (speed-up)",
         target=Target("ratio", ">=", TARGET_BRUTE_SPEEDUP, f">= {TARGET_BRUTE_SPEEDUP:g}x, equal accuracy"),
-        notes=notes_a, condition_met=accurate,
+        notes=notes_a,
+        condition_met=accurate,
     )
     row_rk4 = Row(
-        workload="1a' brute force per speed, RK4 (record)", unit="s/speed",
-        baseline=base_mean, baseline_label=f"scipy DOP853 rtol {BASELINE_RTOL:g}, plain-Python RHS (extrapolated)",
-        ours=rk4_mean, ours_label="reference_ode compiled RK4, h <= 1e-4 s (the sweeps' default)",
-        ratio=ratio_or_none(base_mean, rk4_mean), ratio_meaning="baseline / ours (speed-up)",
+        workload="1a' brute force per speed, RK4 (record)",
+        unit="s/speed",
+        baseline=base_mean,
+        baseline_label=f"scipy DOP853 rtol {BASELINE_RTOL:g}, plain-Python RHS (extrapolated)",
+        ours=rk4_mean,
+        ours_label="reference_ode compiled RK4, h <= 1e-4 s (the sweeps' default)",
+        ratio=ratio_or_none(base_mean, rk4_mean),
+        ratio_meaning="baseline / ours (speed-up)",
         target=None,
-        notes=(f"Same runs as 1a with the fixed-step RK4. {accuracy}: RK4 {e_r:.2g}, baseline {e_b:.2g} "
-               f"({'equal or better' if e_r <= e_b else 'LESS accurate than the baseline'}). Per speed: "
-               + "; ".join(f"{v:g} km/h {o:.3g} s, error {e:.2g}"
-                           for v, o, e in zip(scale.baseline_speeds_kmh, rk4_s, err_rk4, strict=True))
-               + f". Profile: {np.mean(ns_step):.0f} ns per RK4 step (4 compiled RHS evaluations)."),
+        notes=(
+            f"Same runs as 1a with the fixed-step RK4. {accuracy}: RK4 {e_r:.2g}, baseline {e_b:.2g} "
+            f"({'equal or better' if e_r <= e_b else 'LESS accurate than the baseline'}). Per speed: "
+            + "; ".join(
+                f"{v:g} km/h {o:.3g} s, error {e:.2g}"
+                for v, o, e in zip(scale.baseline_speeds_kmh, rk4_s, err_rk4, strict=True)
+            )
+            + f". Profile: {np.mean(ns_step):.0f} ns per RK4 step (4 compiled RHS evaluations)."
+        ),
     )
     wall, n_ok, n_tasks = _sweep_wall_s(scale.diagram_speeds_kmh, scale, workers=2, solver=ours_solver)
     row_b = Row(
-        workload=f"1b whole diagram, {n_tasks} speeds", unit="s",
-        baseline=PAPER_DIAGRAM_S, baseline_label="the paper's reported time (other code and machine: context only)",
-        ours=wall, ours_label=(f"comparison.sweep.run_tasks, 2 spawn workers, empty store, compiled DOP853 "
-                               f"rtol {BASELINE_RTOL:g} (as 1a)"),
-        ratio=ratio_or_none(PAPER_DIAGRAM_S, wall), ratio_meaning="paper / ours (context, not like for like)",
+        workload=f"1b whole diagram, {n_tasks} speeds",
+        unit="s",
+        baseline=PAPER_DIAGRAM_S,
+        baseline_label="the paper's reported time (other code and machine: context only)",
+        ours=wall,
+        ours_label=(
+            f"comparison.sweep.run_tasks, 2 spawn workers, empty store, compiled DOP853 rtol {OURS_RTOL:g} (as 1a)"
+        ),
+        ratio=ratio_or_none(PAPER_DIAGRAM_S, wall),
+        ratio_meaning="paper / ours (context, not like for like)",
         target=Target("ours", "<=", TARGET_DIAGRAM_S, f"<= {TARGET_DIAGRAM_S:g} s"),
-        notes=(f"{n_ok}/{n_tasks} speeds ok; integrator: reference_ode dop853-numba at rtol {BASELINE_RTOL:g}, "
-               f"atol {BASELINE_ATOL:g} (set on every task; the sweeps' default is RK4, row 1a'); wall time "
-               "includes starting the workers and writing every result."),
+        notes=(
+            f"{n_ok}/{n_tasks} speeds ok; integrator: reference_ode dop853-numba at rtol {OURS_RTOL:g}, "
+            f"atol {BASELINE_ATOL:g} (set on every task; the sweeps' default is RK4, row 1a'); wall time "
+            "includes starting the workers and writing every result."
+        ),
     )
     return [row_a, row_rk4, row_b]
 
@@ -328,12 +365,17 @@ def workload_shooting(scale: Scale) -> list[Row]:
     n_conv = sum(o.converged for o in cont.orbits)
     rows = [
         Row(
-            workload="2a shooting, reference", unit="s/speed", baseline=None, baseline_label="",
-            ours=ref_per, ours_label="continue_orbits, tangent monodromy (exact Floquet multipliers)",
-            ratio=None, ratio_meaning="",
+            workload="2a shooting, reference",
+            unit="s/speed",
+            baseline=None,
+            baseline_label="",
+            ours=ref_per,
+            ours_label="continue_orbits, tangent monodromy (exact Floquet multipliers)",
+            ratio=None,
+            ratio_meaning="",
             target=Target("ours", "<=", TARGET_SHOOT_REF_S, f"<= {TARGET_SHOOT_REF_S:g} s"),
             notes=f"All {speeds.size} speeds in one natural continuation (first seeded by 20 periods from static), "
-                  f"{ref_wall:.1f} s in all; {n_conv}/{speeds.size} converged; bifurcation location off.",
+            f"{ref_wall:.1f} s in all; {n_conv}/{speeds.size} converged; bifurcation location off.",
         )
     ]
     exu = build_model("exudyn", _params(), "quarter")
@@ -348,14 +390,19 @@ def workload_shooting(scale: Scale) -> list[Row]:
     chains = "; ".join(", ".join(f"{v:g}" for v in ch) for ch in scale.exudyn_shoot_chains_kmh)
     rows.append(
         Row(
-            workload="2b shooting, Exudyn", unit="s/speed", baseline=None, baseline_label="",
-            ours=exu_per, ours_label="continue_orbits, central-difference monodromy over 25 copies, RK44",
-            ratio=None, ratio_meaning="",
+            workload="2b shooting, Exudyn",
+            unit="s/speed",
+            baseline=None,
+            baseline_label="",
+            ours=exu_per,
+            ours_label="continue_orbits, central-difference monodromy over 25 copies, RK44",
+            ratio=None,
+            ratio_meaning="",
             target=Target("ours", "<=", TARGET_SHOOT_EXUDYN_S, f"<= {TARGET_SHOOT_EXUDYN_S:g} s"),
             notes=f"Measured on a subset and extrapolated per speed: chains [{chains}] km/h, each seeded by 20 "
-                  f"periods from static (counted); {n_exu_conv}/{n_exu} converged. The subset weights low speeds "
-                  "(more steps per period) more than the uniform 40-300 km/h grid, so the estimate is pessimistic. "
-                  f"Estimated 261-speed diagram: {exu_per * 261:.0f} s.",
+            f"periods from static (counted); {n_exu_conv}/{n_exu} converged. The subset weights low speeds "
+            "(more steps per period) more than the uniform 40-300 km/h grid, so the estimate is pessimistic. "
+            f"Estimated 261-speed diagram: {exu_per * 261:.0f} s.",
         )
     )
     return rows
@@ -374,22 +421,35 @@ def workload_contact_floor(scale: Scale) -> list[Row]:
     linear = step_cost_us("quarter", "linear", scale.contact_steps, repeats) * 1e-6 * steps_per_s
     symbolic = step_cost_us("quarter", "symbolic", scale.contact_steps, repeats) * 1e-6 * steps_per_s
     python = step_cost_us("quarter", "python", max(1, scale.contact_steps // 10), repeats) * 1e-6 * steps_per_s
-    how = (f"mbs_models.measure.step_cost_us: one Exudyn RK44 solve of {scale.contact_steps} steps of ~1e-4 s "
-           f"(Python function: {max(1, scale.contact_steps // 10)}) at 100 km/h, best of {repeats}, scaled to 1 s "
-           "of simulated time.")
+    how = (
+        f"mbs_models.measure.step_cost_us: one Exudyn RK44 solve of {scale.contact_steps} steps of ~1e-4 s "
+        f"(Python function: {max(1, scale.contact_steps // 10)}) at 100 km/h, best of {repeats}, scaled to 1 s "
+        "of simulated time."
+    )
     return [
         Row(
-            workload="3a Exudyn symbolic Hertz vs linear floor", unit="s/sim-s",
-            baseline=linear, baseline_label="built-in linear spring contact (no user function)",
-            ours=symbolic, ours_label="symbolic Hertz user function", ratio=ratio_or_none(symbolic, linear),
+            workload="3a Exudyn symbolic Hertz vs linear floor",
+            unit="s/sim-s",
+            baseline=linear,
+            baseline_label="built-in linear spring contact (no user function)",
+            ours=symbolic,
+            ours_label="symbolic Hertz user function",
+            ratio=ratio_or_none(symbolic, linear),
             ratio_meaning="ours / floor (cost ratio)",
-            target=Target("ratio", "<=", TARGET_FLOOR_RATIO, f"<= {TARGET_FLOOR_RATIO:g}"), notes=how,
+            target=Target("ratio", "<=", TARGET_FLOOR_RATIO, f"<= {TARGET_FLOOR_RATIO:g}"),
+            notes=how,
         ),
         Row(
-            workload="3b Exudyn Python user function vs floor", unit="s/sim-s",
-            baseline=linear, baseline_label="built-in linear spring contact",
-            ours=python, ours_label="Hertz law as a Python user function", ratio=ratio_or_none(python, linear),
-            ratio_meaning="ours / floor (cost ratio)", target=None, notes="For the record. " + how,
+            workload="3b Exudyn Python user function vs floor",
+            unit="s/sim-s",
+            baseline=linear,
+            baseline_label="built-in linear spring contact",
+            ours=python,
+            ours_label="Hertz law as a Python user function",
+            ratio=ratio_or_none(python, linear),
+            ratio_meaning="ours / floor (cost ratio)",
+            target=None,
+            notes="For the record. " + how,
         ),
     ]
 
@@ -417,20 +477,45 @@ def workload_lyapunov(scale: Scale) -> list[Row]:
 
     rows = []
     for label, fn, model, y0, n_p, how in (
-        ("4a Lyapunov Benettin, reference", mle_benettin, ref, y_ref, scale.lyapunov_periods_reference,
-         "two trajectories, renormalised every period"),
-        ("4b Lyapunov Benettin, Exudyn", mle_benettin, exu, y_exu, scale.lyapunov_periods_exudyn,
-         "two trajectories (two copies in one Exudyn system), renormalised every period"),
-        ("4c Lyapunov tangent QR, reference", lyapunov_spectrum_tangent, ref, y_ref, scale.lyapunov_periods_tangent,
-         "full 12-exponent spectrum, exact Jacobian, QR every period"),
+        (
+            "4a Lyapunov Benettin, reference",
+            mle_benettin,
+            ref,
+            y_ref,
+            scale.lyapunov_periods_reference,
+            "two trajectories, renormalised every period",
+        ),
+        (
+            "4b Lyapunov Benettin, Exudyn",
+            mle_benettin,
+            exu,
+            y_exu,
+            scale.lyapunov_periods_exudyn,
+            "two trajectories (two copies in one Exudyn system), renormalised every period",
+        ),
+        (
+            "4c Lyapunov tangent QR, reference",
+            lyapunov_spectrum_tangent,
+            ref,
+            y_ref,
+            scale.lyapunov_periods_tangent,
+            "full 12-exponent spectrum, exact Jacobian, QR every period",
+        ),
     ):
         cost, status = per_1000(fn, model, y0, n_p)
         rows.append(
             Row(
-                workload=label, unit="s/1000 periods", baseline=None, baseline_label="", ours=cost,
-                ours_label=how, ratio=None, ratio_meaning="", target=None,
+                workload=label,
+                unit="s/1000 periods",
+                baseline=None,
+                baseline_label="",
+                ours=cost,
+                ours_label=how,
+                ratio=None,
+                ratio_meaning="",
+                target=None,
                 notes=f"Measured over {n_p} periods at 100 km/h (no transient, status {status}) and scaled "
-                      "linearly to 1000 periods.",
+                "linearly to 1000 periods.",
             )
         )
     return rows
@@ -447,14 +532,19 @@ def workload_parallel(scale: Scale) -> list[Row]:
     two, ok2, _ = _sweep_wall_s(speeds, scale, workers=2)
     return [
         Row(
-            workload=f"5 parallel sweep, {n} speeds", unit="s", baseline=one, baseline_label="1 worker (in process)",
-            ours=two, ours_label="2 spawn workers", ratio=ratio_or_none(one, two),
+            workload=f"5 parallel sweep, {n} speeds",
+            unit="s",
+            baseline=one,
+            baseline_label="1 worker (in process)",
+            ours=two,
+            ours_label="2 spawn workers",
+            ratio=ratio_or_none(one, two),
             ratio_meaning="1-worker / 2-worker wall (speed-up)",
             target=Target("ratio", ">=", TARGET_PARALLEL_SPEEDUP, f">= {TARGET_PARALLEL_SPEEDUP:g}x"),
             notes=f"Brute force {scale.transient_periods}+{scale.sampled_periods} periods per speed, 40-300 km/h, "
-                  f"empty store each time; ok {ok1}/{n} and {ok2}/{n}. The 2-worker time includes spawning the "
-                  "workers (import + numba cache load in each). On a machine shared with other jobs the second "
-                  "core is not fully ours.",
+            f"empty store each time; ok {ok1}/{n} and {ok2}/{n}. The 2-worker time includes spawning the "
+            "workers (import + numba cache load in each). On a machine shared with other jobs the second "
+            "core is not fully ours.",
         )
     ]
 
@@ -471,8 +561,7 @@ def _time_report(extra: list[str], cwd: Path, timeout_s: float) -> tuple[float |
     command = [sys.executable, "-m", "reports.cli", "report", "--no-progress", "--workers", "2", *extra]
     t0 = time.perf_counter()
     try:
-        proc = subprocess.run(command, cwd=cwd, capture_output=True, text=True, check=False,
-                              timeout=timeout_s)
+        proc = subprocess.run(command, cwd=cwd, capture_output=True, text=True, check=False, timeout=timeout_s)
     except subprocess.TimeoutExpired:
         return None, f"not available: stopped after {timeout_s:g} s (--report-timeout)"
     wall = time.perf_counter() - t0
@@ -485,13 +574,33 @@ def _time_report(extra: list[str], cwd: Path, timeout_s: float) -> tuple[float |
 def workload_report(scale: Scale) -> list[Row]:
     """Wall time of ``wagon-study report`` (default and ``--quick``) from an empty and from a full store."""
     rerender = Target("ours", "<=", TARGET_RERENDER_S, f"<= {TARGET_RERENDER_S:g} s")
-    names = [("6a report --quick, empty store", None), ("6b report --quick, rerender", rerender),
-             ("6c report, empty store", None), ("6d report, rerender", rerender)]
+    names = [
+        ("6a report --quick, empty store", None),
+        ("6b report --quick, rerender", rerender),
+        ("6c report, empty store", None),
+        ("6d report, rerender", rerender),
+    ]
     if not scale.report or not report_available():
-        why = ("not run at this scale" if not scale.report
-               else "not available: reports.cli_report (wagon-study report) does not exist in this checkout")
-        return [Row(workload=w, unit="s", baseline=None, baseline_label="", ours=None, ours_label="wagon-study report",
-                    ratio=None, ratio_meaning="", target=t, notes=why) for w, t in names]
+        why = (
+            "not run at this scale"
+            if not scale.report
+            else "not available: reports.cli_report (wagon-study report) does not exist in this checkout"
+        )
+        return [
+            Row(
+                workload=w,
+                unit="s",
+                baseline=None,
+                baseline_label="",
+                ours=None,
+                ours_label="wagon-study report",
+                ratio=None,
+                ratio_meaning="",
+                target=t,
+                notes=why,
+            )
+            for w, t in names
+        ]
     rows = []
     with tempfile.TemporaryDirectory(prefix="wagon-bench-report-") as tmp:
         for quick, pair in ((True, names[0:2]), (False, names[2:4])):
@@ -503,13 +612,26 @@ def workload_report(scale: Scale) -> list[Row]:
                 else:
                     value, err = _time_report(extra, Path(tmp), scale.report_timeout_s)
                 flag = " --quick" if quick else ""
-                what = "first run: computes every task" if kind == "empty" else "second run: reuses every stored " \
-                    "result and renders again"
-                rows.append(Row(workload=w, unit="s", baseline=None, baseline_label="", ours=value,
-                                ours_label=f"wagon-study report{flag} ({kind} store)",
-                                ratio=None, ratio_meaning="", target=t,
-                                notes=f"Subprocess wall time of 'wagon-study report{flag} --workers 2 --no-progress "
-                                      f"--out <tmp>', {what}. {err}".strip()))
+                what = (
+                    "first run: computes every task"
+                    if kind == "empty"
+                    else "second run: reuses every stored result and renders again"
+                )
+                rows.append(
+                    Row(
+                        workload=w,
+                        unit="s",
+                        baseline=None,
+                        baseline_label="",
+                        ours=value,
+                        ours_label=f"wagon-study report{flag} ({kind} store)",
+                        ratio=None,
+                        ratio_meaning="",
+                        target=t,
+                        notes=f"Subprocess wall time of 'wagon-study report{flag} --workers 2 --no-progress "
+                        f"--out <tmp>', {what}. {err}".strip(),
+                    )
+                )
     return rows
 
 
