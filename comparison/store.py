@@ -242,6 +242,9 @@ class ResultStore:
         self.root = Path(root)
         self.results_dir = self.root / RESULTS_DIR
         self.results_dir.mkdir(parents=True, exist_ok=True)
+        # key -> (file signature, entry): a report reads each entry many times; an entry is parsed and
+        # validated once per version of its file (the signature changes when the file is replaced).
+        self._read_cache: dict[str, tuple[tuple[int, int, int], StoredEntry]] = {}
 
     def path(self, key: str) -> Path:
         return self.results_dir / f"{key}.json"
@@ -254,6 +257,15 @@ class ResultStore:
         """The valid entry of ``key``, or ``None`` when absent or corrupt (corrupt: warned)."""
         path = self.path(key)
         try:
+            st = path.stat()
+        except FileNotFoundError:
+            self._read_cache.pop(key, None)
+            return None
+        signature = (st.st_ino, st.st_mtime_ns, st.st_size)
+        cached = self._read_cache.get(key)
+        if cached is not None and cached[0] == signature:
+            return cached[1]
+        try:
             text = path.read_text(encoding="utf-8")
         except FileNotFoundError:
             return None
@@ -262,7 +274,9 @@ class ResultStore:
                 data = json.loads(text)
             except json.JSONDecodeError as exc:
                 raise CorruptEntry(f"invalid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
-            return validate_entry(data, key)
+            entry = validate_entry(data, key)
+            self._read_cache[key] = (signature, entry)
+            return entry
         except CorruptEntry as exc:
             warnings.warn(
                 f"{path}: corrupt result entry ({exc}); it is ignored and will be recomputed",

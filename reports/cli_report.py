@@ -56,7 +56,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     plan, store, report = _run(config, out, workers, not args.no_progress)
     from reports.html import render_report  # local: matplotlib only when rendering
 
-    path = render_report(plan, store, out, study_wall_s=report.wall_s)
+    path = render_report(plan, store, out, study_wall_s=report.wall_s, workers=workers)
     size = path.stat().st_size
     print(f"study ({config.name}): {report.one_line()}")
     print(f"report: {path.resolve()} ({size / 1e6:.2f} MB, {time.perf_counter() - start:.1f} s wall)")

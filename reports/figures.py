@@ -81,13 +81,41 @@ class Panel:
     hlines: tuple[float, ...] = field(default_factory=tuple)
 
 
+#: Figure margins [in] and gaps between panels, sized for 8 pt titles/labels and 7 pt tick labels.
+MARGIN_LEFT_IN = 0.75
+MARGIN_RIGHT_IN = 0.15
+MARGIN_BOTTOM_IN = 0.5
+MARGIN_TOP_IN = 0.35
+#: horizontal gap as a fraction of the mean panel width (room for the right panel's y label)
+PANEL_WSPACE = 0.28
+#: vertical gap per row [in] (x label of the upper panel plus the title of the lower one)
+PANEL_HSPACE_IN = 0.85
+
+
+def _gap_fraction(usable_in: float, n: int, gap_in: float) -> float:
+    """Matplotlib's ``hspace`` (gap / axes height) for ``n`` rows with ``gap_in`` inches between them."""
+    axes_in = (usable_in - (n - 1) * gap_in) / n
+    return gap_in / axes_in
+
+
 def panel_figure(panels: Sequence[Panel], ncols: int = 2, width_in: float = 9.0, row_height_in: float = 3.2) -> Figure:
     """A grid of panels (``ncols`` wide) with legends, labels and consistent styles."""
     n = max(1, len(panels))
     ncols = min(ncols, n)
     nrows = (n + ncols - 1) // ncols
-    fig = Figure(figsize=(width_in, row_height_in * nrows), layout="constrained")
+    height_in = row_height_in * nrows
+    fig = Figure(figsize=(width_in, height_in))
     FigureCanvasAgg(fig)
+    # Fixed margins in inches instead of constrained layout: the panels all carry the same 7-8 pt
+    # labels, and constrained layout's repeated text measurement was half of a report's rerender time.
+    fig.subplots_adjust(
+        left=MARGIN_LEFT_IN / width_in,
+        right=1.0 - MARGIN_RIGHT_IN / width_in,
+        bottom=MARGIN_BOTTOM_IN / height_in,
+        top=1.0 - MARGIN_TOP_IN / height_in,
+        wspace=PANEL_WSPACE,
+        hspace=_gap_fraction(height_in - MARGIN_TOP_IN - MARGIN_BOTTOM_IN, nrows, PANEL_HSPACE_IN),
+    )
     for k, panel in enumerate(panels):
         ax = fig.add_subplot(nrows, ncols, k + 1)
         drawn = False

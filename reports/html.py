@@ -16,14 +16,16 @@ check each one against the store.
 from __future__ import annotations
 
 import base64
+import concurrent.futures as cf
 import csv
 import dataclasses
 import html
 import importlib.metadata
 import math
+import multiprocessing
 import platform
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
 import numpy as np
@@ -156,33 +158,69 @@ def stored_value(entry_json: dict, path: str) -> float:
 # -- the report -------------------------------------------------------------------------------------
 
 
+def render_png(panels: Sequence[Panel], ncols: int) -> bytes:
+    """PNG bytes of one panel figure (a module-level function, so a worker process can run it)."""
+    return figure_png(panel_figure(panels, ncols=ncols))
+
+
 @dataclass
 class Figures:
-    """Collects the figures: each is written as CSV and embedded as PNG."""
+    """Collects the figures: each is written as CSV at once and embedded as PNG.
+
+    Drawing is most of a rerender's time, so figures are drawn in ``pool``
+    (worker processes) while the sections are assembled: :meth:`add` returns
+    the HTML with a placeholder, :meth:`embed` puts each PNG in its place.
+    Without a pool they are drawn in this process, with the same result.
+    """
 
     out: Path
-    count: int = 0
+    pool: cf.Executor | None = None
+    pending: dict[str, cf.Future[bytes] | bytes] = field(default_factory=dict)
+
+    @property
+    def count(self) -> int:
+        return len(self.pending)
 
     def add(self, name: str, panels: Sequence[Panel], caption: str, ncols: int = 2) -> str:
         data = self.out / "data"
         data.mkdir(parents=True, exist_ok=True)
         write_panels_csv(data / f"{name}.csv", panels)
-        png = figure_png(panel_figure(panels, ncols=ncols))
-        self.count += 1
-        b64 = base64.b64encode(png).decode("ascii")
-        return (f'<figure id="fig-{esc(name)}"><img alt="{esc(caption)}" src="data:image/png;base64,{b64}">'
+        token = f"@@figure-{len(self.pending)}@@"
+        self.pending[token] = (
+            self.pool.submit(render_png, tuple(panels), ncols) if self.pool else render_png(panels, ncols)
+        )
+        return (f'<figure id="fig-{esc(name)}"><img alt="{esc(caption)}" src="data:image/png;base64,{token}">'
                 f'<figcaption class="note">{esc(caption)} Data: <code>data/{esc(name)}.csv</code>.'
                 "</figcaption></figure>")
+
+    def embed(self, html: str) -> str:
+        """``html`` with every placeholder replaced by its base64 PNG."""
+        for token, png in self.pending.items():
+            data = png.result() if isinstance(png, cf.Future) else png
+            html = html.replace(token, base64.b64encode(data).decode("ascii"), 1)
+        return html
 
 
 def qlabel(name: str) -> str:
     return f"{name} - static [{'mrad' if name.endswith('pitch') else 'mm'}]"
 
 
-def render_report(plan: StudyPlan, store: ResultStore, out: Path, study_wall_s: float | None = None) -> Path:
-    """Write ``out/index.html`` (and ``out/data/*.csv``, ``out/metrics.csv``); returns the HTML path."""
+def render_report(
+    plan: StudyPlan, store: ResultStore, out: Path, study_wall_s: float | None = None, workers: int = 1
+) -> Path:
+    """Write ``out/index.html`` (and ``out/data/*.csv``, ``out/metrics.csv``); returns the HTML path.
+
+    ``workers`` > 1 draws the figures in that many worker processes (spawned: the
+    report may run after Exudyn or numba were imported).
+    """
     out.mkdir(parents=True, exist_ok=True)
-    figs = Figures(out)
+    if workers > 1:
+        with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            return _render(plan, store, out, study_wall_s, Figures(out, pool))
+    return _render(plan, store, out, study_wall_s, Figures(out))
+
+
+def _render(plan: StudyPlan, store: ResultStore, out: Path, study_wall_s: float | None, figs: Figures) -> Path:
     metrics = compute_metrics(plan, store)
     write_metrics_csv(out / "metrics.csv", metrics)
     parts = [
@@ -214,7 +252,7 @@ def render_report(plan: StudyPlan, store: ResultStore, out: Path, study_wall_s: 
         + "</body></html>"
     )
     path = out / "index.html"
-    path.write_text(doc, encoding="utf-8")
+    path.write_text(figs.embed(doc), encoding="utf-8")
     return path
 
 
