@@ -235,18 +235,16 @@ def bifurcation_brackets(orbits: list[tuple[float, OrbitResult | None]]) -> list
     ``orbits``: (speed km/h, orbit or None) in increasing speed. Returns
     ``(low, high, what)`` with ``what`` e.g. ``"0->2 outside"``; a failed
     shooting between two converged ones is skipped (its interval merges).
+    The bracketing itself is :func:`comparison.orbits.bracket_bifurcations`.
     """
-    from comparison.orbits import n_outside
+    from comparison.orbits import bracket_bifurcations, n_outside
 
+    given = [(v, o) for v, o in orbits if o is not None]
+    found = bracket_bifurcations([o for _, o in given])
     out: list[tuple[float, float, str]] = []
-    prev: tuple[float, int] | None = None
-    for v, orbit in orbits:
-        if orbit is None or not orbit.converged:
-            continue
-        k = n_outside(orbit.multipliers)
-        if prev is not None and k != prev[1]:
-            out.append((prev[0], v, f"{prev[1]}->{k} outside"))
-        prev = (v, k)
+    for b in found:
+        (low, o_low), (high, o_high) = given[b.index_low], given[b.index_high]
+        out.append((low, high, f"{n_outside(o_low.multipliers)}->{n_outside(o_high.multipliers)} outside"))
     return out
 
 
