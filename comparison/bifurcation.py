@@ -21,7 +21,8 @@ Two modes:
   Euclidean norm of the per-coordinate half-ranges of the densely sampled
   motion in that chunk (the orbit's size, so the test is relative to the
   motion, not to the static offset). A period-p motion whose Poincaré points
-  repeat to ``settle_tol`` of its size passes with ``settled_period = p``; a
+  repeat to ``settle_tol`` of its size, and whose ``p`` points are distinct
+  (:data:`SETTLE_MIN_SEPARATION` of the size apart), passes with ``settled_period = p``; a
   quasi-periodic or chaotic motion never passes and stops at
   ``max_transient_periods`` with ``settled = False``.
 """
@@ -33,6 +34,7 @@ import math
 import numpy as np
 
 from comparison.orbits import first_periodic_section, start_state
+from comparison.regimes import DEFAULT_CLUSTER_TOL_REL
 from comparison.results import BruteForceResult
 from wagon.model import Model, Status, check_speed
 
@@ -47,9 +49,21 @@ SIZE_FLOOR = 1.0e-12
 
 MODES = ("fixed", "settled")
 
+#: A repetition with period p > 1 counts only if its p points are at least this far apart, relative
+#: to the motion's size: the regime classifier's cluster tolerance (comparison.regimes), so the
+#: settling test and the classification read "distinct points" alike. Without it, a slowly decaying
+#: car-body transient whose rotation per forcing period is near k/p (0.219 Hz x T = 0.100 at
+#: 85 km/h) repeats with period p to 1e-4 of the size while its p "points" lie ~1e-3 of the size
+#: apart around the period-1 orbit: measured on the paper quarter model, 71 of 261 speeds were
+#: declared settled with p = 5..12 that way.
+SETTLE_MIN_SEPARATION = DEFAULT_CLUSTER_TOL_REL
+
 
 def repetition_residual(points: np.ndarray, size: float, max_check_period: int) -> tuple[float, int]:
     """``min_p max_n ||x_{n+p} - x_n||_2 / max(size, SIZE_FLOOR)`` and its minimising ``p``.
+
+    A period ``p > 1`` is only considered when its first ``p`` points are distinct:
+    at least :data:`SETTLE_MIN_SEPARATION` of the size apart.
 
     Parameters
     ----------
@@ -70,10 +84,21 @@ def repetition_residual(points: np.ndarray, size: float, max_check_period: int) 
     for p in range(1, max_check_period + 1):
         if points.shape[0] <= p:
             break
+        if p > 1 and min_separation(points[:p]) / scale < SETTLE_MIN_SEPARATION:
+            continue  # p points that are not distinct: a period-1 motion (or a transient), not period p
         r = float(np.max(np.linalg.norm(points[p:] - points[:-p], axis=1))) / scale
         if r < best:
             best, best_p = r, p
     return best, best_p
+
+
+def min_separation(points: np.ndarray) -> float:
+    """Smallest Euclidean distance between two of ``points`` (k, n) [SI]; ``inf`` for fewer than 2."""
+    k = points.shape[0]
+    if k < 2:
+        return math.inf
+    d = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
+    return float(np.min(d[np.triu_indices(k, 1)]))
 
 
 def motion_size(y: np.ndarray) -> float:
@@ -151,7 +176,8 @@ def brute_force(
     criterion = (
         f"min over p=1..{max_check_period} of max_n ||x(n+p)-x(n)||_2 / size < {settle_tol:g} "
         f"(size: norm of per-coordinate half-ranges over the last {settle_chunk_periods} periods"
-        f"{'' if mode == 'settled' else ' -- evaluated on the sampled window, fixed mode'})"
+        f"{'' if mode == 'settled' else ' -- evaluated on the sampled window, fixed mode'}; "
+        f"p > 1 only when its p points are >= {SETTLE_MIN_SEPARATION:g} of size apart)"
     )
 
     def failed(status: Status, message: str, x_end: np.ndarray, t_end: float, n_tr: int) -> BruteForceResult:

@@ -89,3 +89,14 @@ def test_exudyn_floquet_and_benettin_agree_with_the_reference():
                            n_periods=500, n_blocks=5)
     assert chaotic.mle_per_s > 3.0 * chaotic.uncertainty_per_s + 1.0
     assert math.isfinite(chaotic.mle_per_s)
+
+
+def test_settled_diagram_does_not_take_a_decaying_transient_for_period_p():
+    """Paper quarter model at 85 km/h: the car-body pitch transient rotates by 0.219 Hz x T = 0.100
+    per forcing period, so its Poincare points nearly repeat every 10 periods while still decaying
+    (time constant 285 s). The settled brute force must go on to the period-1 orbit (measured before
+    the distinct-points rule: "settled" with p = 10 after ~1300 periods)."""
+    m = build_model("reference", load_preset("paper"), "quarter")
+    res = brute_force(m, 85 / 3.6, mode="settled", transient_periods=200, n_samples=12, samples_per_period=16,
+                      settle_chunk_periods=50, max_transient_periods=8000)
+    assert res.settled and res.settled_period == 1, (res.settled, res.settled_period, res.transient_periods)
