@@ -22,11 +22,10 @@ from wagon.model import (
     StaticEquilibrium,
     Status,
     Trajectory,
+    WagonShape,
     check_finite_state,
     check_speed,
-    contact_names,
     dof_names,
-    state_names,
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
@@ -36,7 +35,7 @@ from wagon.track import forcing_period_s
 STATIC_RESIDUAL_LIMIT = 1.0e-9
 
 
-class ExudynModel:
+class ExudynModel(WagonShape):
     """The quarter or half wagon as an Exudyn multibody system (exact planar kinematics).
 
     Parameters
@@ -68,17 +67,6 @@ class ExudynModel:
         self._static: StaticEquilibrium | None = None
 
     # -- protocol properties ------------------------------------------------------------
-    @property
-    def state_names(self) -> tuple[str, ...]:
-        return state_names(self.model)
-
-    @property
-    def n_dof(self) -> int:
-        return len(dof_names(self.model))
-
-    @property
-    def n_wheels(self) -> int:
-        return len(contact_names(self.model))
 
     def __repr__(self) -> str:
         return (

@@ -60,7 +60,6 @@ from reference_ode.matrices import GROUND, Matrices, Topology, assemble, topolog
 from reference_ode.newton import newton
 from wagon.model import (
     BLOWUP_BOUND,
-    N_WHEELS,
     FlowResult,
     Kinematics,
     LinearModes,
@@ -69,9 +68,9 @@ from wagon.model import (
     StaticEquilibrium,
     Status,
     Trajectory,
+    WagonShape,
     check_speed,
     dof_names,
-    state_names,
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
@@ -123,7 +122,7 @@ def make_system(params: WagonParameters, model: str, kinematics: str, *, flat: b
 
 
 @dataclass(frozen=True)
-class ReferenceModel:
+class ReferenceModel(WagonShape):
     """The wagon of DESIGN.md 1 integrated directly (implements ``Model`` and ``TangentModel``).
 
     Build with :func:`reference_ode.build_model`. Pure: every call depends
@@ -162,17 +161,6 @@ class ReferenceModel:
         object.__setattr__(self, "_flat", make_system(self.params, self.model, self.kinematics, flat=True))
 
     # -- description -----------------------------------------------------------------
-    @property
-    def state_names(self) -> tuple[str, ...]:
-        return state_names(self.model)
-
-    @property
-    def n_dof(self) -> int:
-        return len(dof_names(self.model))
-
-    @property
-    def n_wheels(self) -> int:
-        return N_WHEELS[self.model]
 
     @property
     def matrices(self) -> Matrices:

@@ -248,6 +248,28 @@ class LinearModes:
         )
 
 
+class WagonShape:
+    """``state_names``, ``n_dof`` and ``n_wheels`` of a model, derived from its ``model`` attribute.
+
+    The DESIGN.md 1.1 names every engine shares; an engine class inherits this
+    rather than spelling the three properties out again.
+    """
+
+    model: str
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return state_names(self.model)
+
+    @property
+    def n_dof(self) -> int:
+        return len(dof_names(self.model))
+
+    @property
+    def n_wheels(self) -> int:
+        return N_WHEELS[self.model]
+
+
 @runtime_checkable
 class Model(Protocol):
     """A planar (later 3D) wagon that an analysis can run, whatever engine is behind it.
