@@ -57,6 +57,11 @@ def _build(args: argparse.Namespace):
     return build_model(choice.engine, params, choice.model, kinematics=choice.kinematics)
 
 
+def _identity(model) -> dict[str, str]:
+    """Which engine, model and kinematics produced a payload (every JSON output says so)."""
+    return {"engine": model.engine, "model": model.model, "kinematics": model.kinematics}
+
+
 def _cmd_static(args: argparse.Namespace) -> int:
     model = _build(args)
     eq = model.static_equilibrium()
@@ -65,9 +70,7 @@ def _cmd_static(args: argparse.Namespace) -> int:
         "x": [float(v) for v in eq.q],
         "contact_forces_n": [float(v) for v in eq.contact_forces],
         "residual": float(eq.residual),
-        "engine": model.engine,
-        "model": model.model,
-        "kinematics": model.kinematics,
+        **_identity(model),
     }
     if args.json:
         print_json(payload)
@@ -88,9 +91,7 @@ def _cmd_modes(args: argparse.Namespace) -> int:
     payload = {
         "frequencies_hz": [float(v) for v in modes.frequencies_hz],
         "damping_ratios": [float(v) for v in modes.damping_ratios],
-        "engine": model.engine,
-        "model": model.model,
-        "kinematics": model.kinematics,
+        **_identity(model),
     }
     if args.json:
         print_json(payload)

@@ -177,10 +177,6 @@ class Figures:
     pool: cf.Executor | None = None
     pending: dict[str, cf.Future[bytes] | bytes] = field(default_factory=dict)
 
-    @property
-    def count(self) -> int:
-        return len(self.pending)
-
     def add(self, name: str, panels: Sequence[Panel], caption: str, ncols: int = 2) -> str:
         data = self.out / "data"
         data.mkdir(parents=True, exist_ok=True)
