@@ -143,7 +143,7 @@ def _worse_table(plan: StudyPlan, store: ResultStore, num, td, table) -> str:
 def _spectra(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_figure, num, td, table) -> str:
     """Each engine's Welch PSD of the centre floor acceleration against the linear prediction (random track).
 
-    The verdict column is the ``psd`` metric's (comparison.study.metrics: stationary bands only), so the table
+    The verdict column is the ``psd`` metric's (comparison.study.metrics: bands past the start from rest), so the table
     and the verdict matrix say the same.
     """
     c = plan.config
@@ -162,8 +162,8 @@ def _spectra(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fig
                 heads = heads or [f"{lo:g}-{hi:g} Hz" for lo, hi in check.bands_hz]
                 metric = verdicts.get((case, model, p.variant.label, p.speed_kmh))
                 rows.append(td(case) + td(model) + td(p.variant.label) + td(f"{p.speed_kmh:g}")
-                            + "".join(num(m / q if q > 0 else math.nan) for m, q in
-                                      zip(check.measured, check.predicted, strict=True))
+                            + "".join(td(f"{m / q:.3g} ± {se:.2g}" if q > 0 else "n/a") for m, q, se in
+                                      zip(check.measured, check.predicted, check.relative_se, strict=True))
                             + num(metric.value if metric else math.nan)
                             + td(metric.verdict.upper() if metric else "missing")
                             + td(metric.detail.partition("untested: ")[2] if metric else ""))
@@ -182,10 +182,13 @@ def _spectra(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fig
            "contacts by their tangent stiffness at the static loads, every wheel delayed by its distance behind the "
            "leading one), driven by the FRA class 5 spectrum as the engines read the stored profile (linear "
            "interpolation), and smeared by the Welch window as the engines' estimates are. The table gives the "
-           "measured / predicted band power and the largest deviation in standard errors of the Welch estimate; "
-           f"agreement means every band within {BAND_SIGMAS:g} of them where the record is stationary (a band "
-           "holding a mode that decays in more than a third of the record is untested, and named). The empty wagon "
-           "is where they should part: "
+           "measured / predicted band power ± its relative standard error and the largest deviation in standard errors of the band power; "
+           f"agreement means every band within {BAND_SIGMAS:g} of them. The standard error of a band follows from "
+           "the predicted spectrum's shape and the record's length, not from a count of Welch bins: where the power "
+           "sits in a narrow peak (the car body's modes, 0.5-1 Hz) or between the wheelbase filter's notches, a 60 s "
+           "record holds few independent samples of it, and the error is large (docs/analyses.md §10). A band in "
+           "which a mode started from rest still lacks more power than that error is untested, and named. The "
+           "empty wagon is where they should part: "
            "its contacts open (see the criteria above), and a linear model cannot follow a wheel that leaves the "
            "rail.</p>")
     if panels:

@@ -8,10 +8,14 @@ import scipy.signal
 
 from comparison.dynamics.linear_response import (
     BAND_SIGMAS,
+    PREDICTION_DF_HZ,
+    ExpectedPsd,
     band_comparison,
+    band_relative_se,
     expected_welch_psd,
     linear_system,
     profile_temporal_psd,
+    startup_deficit,
 )
 from comparison.pipeline.registry import build_model
 from comparison.pipeline.runners import RideSettings, run_ride
@@ -46,26 +50,74 @@ def test_profile_psd_is_the_spectrum_in_the_band_and_zero_outside():
     assert psd[1] == pytest.approx(vertical_psd("fra-5", omega) * 2 * np.pi / v * interpolation, rel=1e-12)
 
 
+def _flat_expectation(f: np.ndarray, level: float, fs: float) -> ExpectedPsd:
+    fine = np.full(int(fs / 2 / PREDICTION_DF_HZ), level)
+    return ExpectedPsd(f, np.full(f.size, level), PREDICTION_DF_HZ, fine)
+
+
 def test_band_comparison_of_white_noise_with_its_flat_expectation():
     rng = np.random.default_rng(11)
     fs, sigma, nper = 200.0, 0.3, 2000
-    x = sigma * rng.standard_normal(200_000)
+    x = sigma * rng.standard_normal(80_000)
     f, pxx = scipy.signal.welch(x, fs=fs, window="hann", nperseg=nper, noverlap=nper // 2)
-    n_seg = 1 + (x.size - nper) // (nper // 2)
-    flat = np.full(f.size, 2 * sigma**2 / fs)
-    good = band_comparison(f, pxx, flat, n_seg)
+    good = band_comparison(f, pxx, _flat_expectation(f, 2 * sigma**2 / fs, fs), x.size / fs)
     assert good.agree and good.worst_z <= BAND_SIGMAS
-    bad = band_comparison(f, pxx, 1.2 * flat, n_seg)  # a 20 % error is many standard errors here
-    assert not bad.agree
+    assert good.relative_se[1] == pytest.approx(1.0 / np.sqrt(1.0 * x.size / fs), rel=0.02)  # 1/sqrt(B T), 1-2 Hz
+    bad = band_comparison(f, pxx, _flat_expectation(f, 1.2 * 2 * sigma**2 / fs, fs), x.size / fs)
+    assert not bad.agree  # a 20 % error is many standard errors here
+
+
+def _ar2(f0_hz: float, zeta: float, fs: float) -> tuple[list[float], list[float]]:
+    r = np.exp(-zeta * 2 * np.pi * f0_hz / fs)
+    theta = 2 * np.pi * f0_hz / fs * np.sqrt(1 - zeta**2)
+    return [1.0], [1.0, -2 * r * np.cos(theta), r * r]
+
+
+@pytest.mark.parametrize(("f0", "zeta", "band"), [(None, None, (2.0, 4.0)), (3.0, 0.05, (2.0, 4.0)),
+                                                  (0.55, 0.006, (0.5, 1.0))])
+def test_band_standard_error_is_the_monte_carlo_spread_of_welch_band_powers(f0, zeta, band):
+    """White noise, a damped resonance and one as narrow as the car body's (zeta f = 0.003 Hz, its correlation
+    time about the record): the formula's error against the spread of 300 Welch estimates of 60 s records.
+    A count of bins and segments gives 0.17 for the last, which has 0.70."""
+    fs, record, nper = 100.0, 60.0, 1000
+    b, a = ([1.0], [1.0]) if f0 is None else _ar2(f0, zeta, fs)
+    fine_f = np.arange(1, int(fs / 2 / PREDICTION_DF_HZ)) * PREDICTION_DF_HZ
+    psd = np.abs(scipy.signal.freqz(b, a, worN=fine_f, fs=fs)[1]) ** 2 * 2 / fs
+    rng = np.random.default_rng(5)
+    n, settle = int(record * fs), 20_000
+    powers = []
+    for _ in range(300):
+        x = scipy.signal.lfilter(b, a, rng.standard_normal(n + settle))[settle:]
+        f, pxx = scipy.signal.welch(x, fs=fs, window="hann", nperseg=nper, noverlap=nper // 2)
+        inside = (f >= band[0]) & (f < band[1])
+        powers.append(np.sum(pxx[inside]) * (f[1] - f[0]))
+    spread = np.std(powers) / np.mean(powers)
+    assert band_relative_se(PREDICTION_DF_HZ, psd, band, record) == pytest.approx(spread, rel=0.12)
+
+
+def test_startup_deficit_is_the_missing_power_of_a_resonance_started_from_rest():
+    fs, f0, zeta, transient, record = 50.0, 0.55, 0.01, 5.0, 60.0
+    b, a = _ar2(f0, zeta, fs)
+    rng = np.random.default_rng(9)
+    n0, n1 = int(transient * fs), int((transient + record) * fs)
+    started = [np.mean(scipy.signal.lfilter(b, a, rng.standard_normal(n1))[n0:] ** 2) for _ in range(400)]
+    h = scipy.signal.lfilter(b, a, np.r_[1.0, np.zeros(200_000)])
+    deficit = 1.0 - np.mean(started) / np.sum(h**2)  # the stationary variance of unit white noise filtered
+    expected = startup_deficit(zeta * 2 * np.pi * f0, transient, record)
+    assert deficit == pytest.approx(expected, abs=0.03), deficit
+    assert startup_deficit(zeta * 2 * np.pi * f0, 10 * transient * 100, record) < 1e-12
 
 
 def test_expected_welch_psd_is_on_the_welch_bins_and_positive_in_the_band():
     params = load_preset("paper-fra-5")
     model = build_model("reference", params, "quarter", kinematics="paper")
-    f, exp = expected_welch_psd(model.layout, params, model.static_equilibrium().contact_forces, 0.0,
-                                kmh_to_m_s(100.0), 400.0, 4000)
-    assert np.allclose(np.diff(f), 0.1) and f[0] == 0.0
-    assert np.all(exp[(f > 0.5) & (f < 25.0)] > 0.0)
+    e = expected_welch_psd(model.layout, params, model.static_equilibrium().contact_forces, 0.0,
+                           kmh_to_m_s(100.0), 400.0, 4000)
+    assert np.allclose(np.diff(e.f_hz), 0.1) and e.f_hz[0] == 0.0
+    assert np.all(e.welch[(e.f_hz > 0.5) & (e.f_hz < 25.0)] > 0.0)
+    # the smeared and the fine prediction hold the same power (the window's kernel integrates to one)
+    fine_f = np.arange(1, e.fine.size + 1) * e.fine_df_hz
+    assert np.sum(e.welch[1:]) * 0.1 == pytest.approx(np.sum(e.fine[fine_f < 200.0]) * e.fine_df_hz, rel=1e-3)
 
 
 def test_both_engines_ride_the_paper_wagon_on_random_track_as_the_linear_prediction_says():

@@ -20,9 +20,19 @@ acceleration to the profile is
 temporal PSD of the profile ``S_t(f) = S(Omega) 2 pi / V`` at ``Omega = 2 pi f / V`` (``S(Omega)``
 [m^2/(rad/m)] the spectrum of wagon.random_track, zero outside its wavelength band).
 
-The engines' Welch PSDs of the same quantity are compared with it band by band: the integral of a Welch
-PSD over a band of ``n_b`` bins averaged over ``n_s`` segments (Hann, 50 % overlap) has a relative standard
-error of about ``1 / sqrt(n_b n_s / (1 + overlap correlation))``; :func:`band_comparison` states it.
+The engines' Welch PSDs of the same quantity are compared with it band by band (:func:`band_comparison`). The
+band power of a record of length ``T`` is, to the window's small loss, the time average of the squared
+band-limited signal, whose variance for a Gaussian process is (Bendat & Piersol, *Random Data*, 4th ed. 2010,
+§8.2; the time average of ``x^2`` with autocorrelation ``R_x(tau)^2`` for ``x^2``'s covariance)
+
+    var = (4 / T) int_0^T (1 - tau / T) R_b(tau)^2 d tau,   R_b(tau) = int_band S(f) cos(2 pi f tau) df,
+
+so its relative standard error ``sqrt(var) / R_b(0)`` follows from the predicted spectrum's *shape*: ``1 /
+sqrt(B T)`` for a flat band of width ``B``, far larger where the power sits in narrow peaks (the car body's
+modes, ``zeta f`` ~ 0.003 Hz) or between the wheelbase filter's notches. A count of Welch bins and segments,
+which assumes a flat band, understates it there (measured: 0.17 against 0.92 in 0.5-1 Hz, 0.032 against 0.11
+in 16-30 Hz for the paper wagon at 70 km/h, 60 s record). ``tests/test_linear_response.py`` checks the formula
+against Monte Carlo Welch estimates of a white and a lightly damped resonant process.
 """
 
 from __future__ import annotations
@@ -40,14 +50,6 @@ from wagon.model import Status
 from wagon.parameters import WagonParameters
 from wagon.random_track import vertical_psd
 from wagon.track import RANDOM_PROFILE_DX_M
-
-#: Variance inflation of Welch's estimate with a Hann window at 50 % overlap (Welch 1967; Harris 1978): the
-#: equivalent number of independent segments is ``n_s / WELCH_HANN_50_VARIANCE_FACTOR`` for many segments.
-WELCH_HANN_50_VARIANCE_FACTOR = 1.0 / 0.947
-
-#: Equivalent noise bandwidth of the Hann window in bins (Harris 1978): adjacent Welch bins are correlated, so a
-#: band of ``n_b`` bins holds about ``n_b / HANN_ENBW_BINS`` independent ones.
-HANN_ENBW_BINS = 1.5
 
 #: Agreement asked of an engine's band power with the linear prediction, in combined standard errors.
 BAND_SIGMAS = 3.0
@@ -146,14 +148,38 @@ PREDICTION_DF_HZ = 1.0e-3
 KERNEL_HALF_WIDTH_HZ = 5.0
 
 
+@dataclass(frozen=True)
+class ExpectedPsd:
+    """The linear prediction of a floor point's acceleration PSD, on a Welch estimate's bins and on the fine grid.
+
+    Attributes
+    ----------
+    f_hz : ndarray, shape (k,)
+        Welch bins ``j fs / nperseg`` [Hz].
+    welch : ndarray, shape (k,)
+        The expectation of the Welch estimate there (the prediction smeared by the window) [(m/s^2)^2/Hz].
+    fine_df_hz : float
+        Step of the fine grid ``f_i = i df``, i = 1, 2, ... [Hz] (:data:`PREDICTION_DF_HZ`).
+    fine : ndarray, shape (m,)
+        The unsmeared prediction on the fine grid [(m/s^2)^2/Hz]: the spectrum's shape, which sets the standard
+        error of a band power (module docstring).
+    """
+
+    f_hz: np.ndarray
+    welch: np.ndarray
+    fine_df_hz: float
+    fine: np.ndarray
+
+
 def expected_welch_psd(
     layout: Layout, params: WagonParameters, static_loads_n: np.ndarray, floor_s_m: float, speed_m_s: float,
     fs_hz: float, nperseg: int,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> ExpectedPsd:
     """The expectation of a Welch PSD (Hann window of ``nperseg`` samples at ``fs_hz``) of the floor point's
     acceleration on the stationary random track: the predicted PSD convolved with the window's normalised
     spectral kernel ``|W(f)|^2 / (fs sum w^2)`` (so a strong, narrow mode leaks into neighbouring bins exactly as
-    in the engines' estimates), at the Welch bins ``k fs / nperseg`` [Hz], [(m/s^2)^2/Hz].
+    in the engines' estimates), at the Welch bins ``k fs / nperseg`` [Hz], [(m/s^2)^2/Hz]; and the unsmeared
+    prediction on the fine grid.
     """
     n_fft = int(round(fs_hz / PREDICTION_DF_HZ))
     df = fs_hz / n_fft
@@ -170,7 +196,7 @@ def expected_welch_psd(
     index = np.clip(np.rint(f_bins / df).astype(int) - 1, 0, fine.size - 1)
     expected = smeared[index]
     expected[0] = 0.0
-    return f_bins, expected
+    return ExpectedPsd(f_bins, expected, df, psd_fine)
 
 
 def predicted_floor_psd(
@@ -220,25 +246,65 @@ class BandComparison(AnalysisResult):
         return float(np.max(np.abs(finite))) if finite.size else math.nan
 
 
+def band_relative_se(fine_df_hz: float, fine_psd: np.ndarray, band_hz: tuple[float, float], record_s: float) -> float:
+    """Relative standard error of a band power estimated from a record of ``record_s`` seconds of a Gaussian
+    process with the one-sided PSD ``fine_psd`` on ``f_i = i fine_df_hz`` (module docstring's formula) [-].
+
+    ``R_b`` comes from one inverse real FFT of the band-limited PSD; its period ``1 / fine_df_hz`` must exceed
+    twice the record so that the lags up to ``T`` do not wrap.
+    """
+    if not record_s > 0.0:
+        raise ValueError(f"record_s: expected a positive record length [s], got {record_s!r}")
+    if 2.0 * record_s >= 1.0 / fine_df_hz:
+        raise ValueError(f"record_s: the fine grid's step {fine_df_hz:g} Hz resolves lags up to "
+                         f"{0.5 / fine_df_hz:g} s, shorter than the record {record_s:g} s")
+    f = np.arange(1, fine_psd.size + 1) * fine_df_hz
+    band = np.where((f >= band_hz[0]) & (f < band_hz[1]), fine_psd, 0.0)
+    if not np.any(band > 0.0):
+        return math.nan
+    n = 2 * (band.size + 1)
+    autocorrelation = np.fft.irfft(np.concatenate([[0.0], band]), n)  # R_b(j / (n df)), up to a constant factor
+    dtau = 1.0 / (n * fine_df_hz)
+    lags = np.arange(int(record_s / dtau) + 1) * dtau
+    r = autocorrelation[: lags.size]
+    variance = 4.0 / record_s * np.trapezoid((1.0 - lags / record_s) * r**2, lags)
+    return float(math.sqrt(variance) / r[0])
+
+
 def band_comparison(
-    f_hz: np.ndarray, measured_psd: np.ndarray, expected_psd: np.ndarray, n_segments: int,
+    f_hz: np.ndarray, measured_psd: np.ndarray, expected: ExpectedPsd, record_s: float,
     bands_hz: tuple[tuple[float, float], ...] = CROSS_CHECK_BANDS_HZ,
 ) -> BandComparison:
-    """Compare a Welch PSD (``n_segments`` Hann segments at 50 % overlap) with its expectation
-    (:func:`expected_welch_psd`) on the same bins, band by band."""
+    """Compare a Welch PSD of a ``record_s`` second record with its expectation (:func:`expected_welch_psd`) on the
+    same bins, band by band: ``z`` in the standard errors :func:`band_relative_se` gives for the predicted shape."""
     f = np.asarray(f_hz, dtype=float)
+    if f.shape != expected.f_hz[: f.size].shape or not np.allclose(f, expected.f_hz[: f.size]):
+        raise ValueError("f_hz: expected the bins of the expected PSD (the same fs and nperseg)")
     df = f[1] - f[0]
+    welch = expected.welch[: f.size]
     rows = []
     for lo, hi in bands_hz:
         inside = (f >= lo) & (f < hi)
-        n_bins = int(np.count_nonzero(inside))
         m = float(np.sum(measured_psd[inside]) * df)
-        p = float(np.sum(expected_psd[inside]) * df)
-        se = math.sqrt(WELCH_HANN_50_VARIANCE_FACTOR * HANN_ENBW_BINS / max(n_bins * n_segments, 1))
-        z = (m - p) / (se * p) if p > 0.0 else math.nan
+        p = float(np.sum(welch[inside]) * df)
+        se = band_relative_se(expected.fine_df_hz, expected.fine, (lo, hi), record_s)
+        z = (m - p) / (se * p) if p > 0.0 and math.isfinite(se) else math.nan
         rows.append((lo, hi, m, p, se, z))
     a = np.array(rows)
     z = a[:, 5]
     agree = bool(np.all(np.abs(z[np.isfinite(z)]) <= BAND_SIGMAS))
     return BandComparison(bands_hz=a[:, :2], measured=a[:, 2], predicted=a[:, 3], relative_se=a[:, 4], z=z,
                           agree=agree, status=Status.SUCCESS)
+
+
+def startup_deficit(decay_rate_per_s: float, transient_s: float, record_s: float) -> float:
+    """Relative power a lightly damped mode lacks, averaged over a record, when the motion starts from rest [-].
+
+    Driven by a broadband input from ``t = 0``, a mode of amplitude decay rate ``sigma = zeta omega`` has the
+    mean square ``P (1 - e^{-2 sigma t})``; over a record from ``transient_s`` to ``transient_s + record_s`` it
+    lacks ``e^{-2 sigma T0} (1 - e^{-2 sigma R}) / (2 sigma R)`` of ``P``.
+    """
+    if decay_rate_per_s <= 0.0:
+        return 1.0
+    two_s = 2.0 * decay_rate_per_s
+    return float(math.exp(-two_s * transient_s) * -math.expm1(-two_s * record_s) / (two_s * record_s))

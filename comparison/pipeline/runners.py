@@ -788,10 +788,10 @@ def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
     keep = f <= RIDE_PSD_MAX_HZ
     expected, check = empty, None
     if kind == "random":
-        fb, exp = expected_welch_psd(model.layout, model.params, eq.contact_forces, 0.0, task.speed_m_s, s.fs_hz,
-                                     nper)
-        expected = exp[keep]
-        check = band_comparison(f[keep], pxx[keep], expected, n_seg)
+        prediction = expected_welch_psd(model.layout, model.params, eq.contact_forces, 0.0, task.speed_m_s,
+                                        s.fs_hz, nper)
+        expected = prediction.welch[keep]
+        check = band_comparison(f[keep], pxx[keep], prediction, a.size / s.fs_hz)
     return TaskOutput(RideResult(task.speed_m_s, kind, criteria, f[keep], pxx[keep], int(n_seg), expected, check,
                                  Status.SUCCESS), None)
 

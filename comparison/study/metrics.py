@@ -37,7 +37,7 @@ from comparison.dynamics.invariants import (
     compare_invariants,
     noise_floor,
 )
-from comparison.dynamics.linear_response import BAND_SIGMAS
+from comparison.dynamics.linear_response import BAND_SIGMAS, BandComparison, startup_deficit
 from comparison.dynamics.lyapunov import mle_from_orbit
 from comparison.dynamics.orbits import match_multipliers
 from comparison.dynamics.regimes import brute_force_ranges, classify_brute_force, peak_to_peak
@@ -592,23 +592,21 @@ def _reduction_metrics(plan: StudyPlan, store: ResultStore, case: str) -> list[M
     return rows
 
 
-#: A band is tested only when its record is stationary there: every linear mode inside it must decay within this
-#: fraction of the record (a response started from static equilibrium reaches its stationary level after a
-#: few decay times 1 / (zeta omega); the car body's modes, minutes, are far longer than a 60 s record).
-STATIONARY_RECORD_FRACTION = 1.0 / 3.0
-
-
-def _unsettled_bands(bands_hz: np.ndarray, modes: StaticModesResult | None, record_s: float) -> dict[int, str]:
-    """Bands holding a linear mode whose decay time exceeds STATIONARY_RECORD_FRACTION of the record, with why."""
+def _startup_limited_bands(check: BandComparison, modes: StaticModesResult | None, transient_s: float,
+                           record_s: float) -> dict[int, str]:
+    """Bands in which a linear mode started from rest still lacks more power, averaged over the record
+    (linear_response.startup_deficit), than the band's standard error: there a deficit of the start could not
+    be told from a disagreement, so the band is stated, not tested."""
     out: dict[int, str] = {}
     if modes is None:
         return out
-    for i, (lo, hi) in enumerate(bands_hz):
+    for i, (lo, hi) in enumerate(check.bands_hz):
         for f, zeta in zip(modes.frequencies_hz, modes.damping_ratios, strict=True):
-            decay = 1.0 / (zeta * 2.0 * math.pi * f) if zeta > 0 else math.inf
-            if lo <= f < hi and decay > STATIONARY_RECORD_FRACTION * record_s:
-                out[i] = (f"{lo:g}-{hi:g} Hz not stationary (mode {f:.3g} Hz decays in {decay:.3g} s, "
-                          f"record {record_s:g} s)")
+            deficit = startup_deficit(zeta * 2.0 * math.pi * f, transient_s, record_s)
+            if lo <= f < hi and deficit > check.relative_se[i]:
+                out[i] = (f"{lo:g}-{hi:g} Hz not stationary (mode {f:.3g} Hz started from rest lacks "
+                          f"{deficit:.2g} of its power over the record, more than the standard error "
+                          f"{check.relative_se[i]:.2g})")
                 break
     return out
 
@@ -616,7 +614,7 @@ def _unsettled_bands(bands_hz: np.ndarray, modes: StaticModesResult | None, reco
 def _prediction_metrics(plan: StudyPlan, store: ResultStore, case: str, model: str) -> list[Metric]:
     """Each variant's Welch PSD on random track against the linear prediction from the layout
     (comparison.dynamics.linear_response): band powers within BAND_SIGMAS standard errors, in every band where
-    the record is stationary (:data:`STATIONARY_RECORD_FRACTION`; the others are stated, not tested).
+    the start from rest is over (:func:`_startup_limited_bands`; the others are stated, not tested).
 
     Beyond it the verdict is EXCEEDS, not FAIL: the prediction is linear, and where the contacts open (the
     empty wagon) the wagon is not; the study measures by how much, a finding like a modelling difference.
@@ -632,11 +630,12 @@ def _prediction_metrics(plan: StudyPlan, store: ResultStore, case: str, model: s
             continue
         modes = ok_result(store, (plan.select(case=case, model=model, variant=p.variant, role="static") or [None])[0],
                           StaticModesResult)
-        skipped = _unsettled_bands(check.bands_hz, modes, r.criteria.record_s)
+        skipped = _startup_limited_bands(check, modes, r.criteria.transient_s, r.criteria.record_s)
         tested = [i for i in range(check.z.size) if i not in skipped and check.predicted[i] > 0]
         worst = max((abs(float(check.z[i])) for i in tested), default=math.nan)
-        bands = "; ".join(f"{lo:g}-{hi:g} Hz {m / q:.3g}x (z {z:+.2g})" for (lo, hi), m, q, z in
-                          zip(check.bands_hz, check.measured, check.predicted, check.z, strict=True) if q > 0)
+        bands = "; ".join(f"{lo:g}-{hi:g} Hz {m / q:.3g}x +- {se:.2g} (z {z:+.2g})" for (lo, hi), m, q, se, z in
+                          zip(check.bands_hz, check.measured, check.predicted, check.relative_se, check.z,
+                              strict=True) if q > 0)
         detail = f"measured / predicted: {bands}" + (f"; untested: {'; '.join(skipped.values())}" if skipped else "")
         rows.append(Metric(case, model, "prediction", "psd",
                            "max |z| of the band powers vs the linear prediction (stationary bands)", p.speed_kmh,
