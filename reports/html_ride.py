@@ -72,6 +72,11 @@ def ride_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fi
             "is a record of "
             + ", ".join(sorted({f"{p.task.settings.duration_s - p.task.settings.transient_s:g} s after a "
                                 f"{p.task.settings.transient_s:g} s transient" for p in plan.select(role="ride")}))
+            + ". Engines are compared on the same stored profile point by point"
+            + "".join(sorted({f"; where a ride's motion diverges (the baseline's own rides, perturbed by "
+                              f"{p.task.settings.perturbation_rel:g} of each coordinate's range half-way through the "
+                              "transient, differ by more than the tolerance), with that spread instead "
+                              "(docs/analyses.md §8.3)" for p in plan.select(role="ride_floor")}))
             + ". " + html.escape(LIMITS_SOURCE) + "</p>")
     markers = {"quarter": "v", "half": "^", "full": "D"}
     cosine = [x.name for x in c.cases if not c.is_random(x.name)]
@@ -182,7 +187,8 @@ def _spectra(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fig
            "contacts by their tangent stiffness at the static loads, every wheel delayed by its distance behind the "
            "leading one), driven by the FRA class 5 spectrum as the engines read the stored profile (linear "
            "interpolation), and smeared by the Welch window as the engines' estimates are. The table gives the "
-           "measured / predicted band power ± its relative standard error and the largest deviation in standard errors of the band power; "
+           "measured / predicted band power ± its relative standard error, and the largest deviation in "
+           "standard errors; "
            f"agreement means every band within {BAND_SIGMAS:g} of them. The standard error of a band follows from "
            "the predicted spectrum's shape and the record's length, not from a count of Welch bins: where the power "
            "sits in a narrow peak (the car body's modes, 0.5-1 Hz) or between the wheelbase filter's notches, a 60 s "

@@ -132,3 +132,19 @@ def test_both_engines_ride_the_paper_wagon_on_random_track_as_the_linear_predict
         assert r.band_check.agree, (r.band_check.z, r.band_check.measured / r.band_check.predicted)
     a, b = (results[e].criteria for e in ("reference", "exudyn"))
     assert np.max(np.abs(a.sperling_wz - b.sperling_wz)) <= 1e-9  # same profile, same equations
+
+
+def test_a_noise_floor_ride_is_perturbed_half_way_through_the_transient_and_validated():
+    import dataclasses
+
+    params = load_preset("paper-fra-5")
+    settings = RideSettings(duration_s=25.0, transient_s=5.0)
+    rides = [run_ride(Task("reference", "quarter", "exact", params, kmh_to_m_s(100.0), "ride",
+                           dataclasses.replace(settings, perturbation_index=k)), None).result for k in (0, 1)]
+    wz = [r.criteria.sperling_wz for r in rides]
+    # the near-linear paper wagon forgets a 1e-6 perturbation: the records differ, but barely
+    assert 0.0 < np.max(np.abs(wz[1] - wz[0]) / wz[0]) < 1e-5
+    with pytest.raises(ValueError, match="perturbation_index"):
+        RideSettings(perturbation_index=-1)
+    with pytest.raises(ValueError, match="transient_s"):
+        RideSettings(transient_s=0.0, perturbation_index=1)

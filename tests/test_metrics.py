@@ -109,3 +109,45 @@ def test_exudyn_floquet_exponent_is_compared_with_the_same_monodromy_method():
     exact, fd = object(), object()
     assert same_method_baseline(EXUDYN, exact, fd) is fd  # FD-central vs FD-central: the FD error cancels
     assert same_method_baseline(REF_EXACT, exact, fd) is exact
+
+
+def _criteria(wz: float, unloading: float):
+    from comparison.dynamics.criteria import FROM_RECORD, RideCriteria
+
+    return RideCriteria(source=FROM_RECORD, floor_points=("front", "centre", "rear"),
+                        sperling_wz=np.array([wz, wz, 1.1 * wz]), comfort_z_m_s2=np.ones(3),
+                        q0_n=np.full(2, 1e5), unloading=np.array([unloading, 0.5 * unloading]),
+                        q_max_n=np.full(2, 1.2e5), fraction_out_of_contact=np.zeros(2), record_s=60.0,
+                        transient_s=5.0, status=Status.SUCCESS)
+
+
+def test_criteria_difference_and_spread_are_the_largest_over_points_wheels_and_pairs():
+    from comparison.dynamics.criteria import criteria_difference, criteria_spread
+
+    d = criteria_difference(_criteria(2.02, 0.30), _criteria(2.0, 0.20))
+    assert math.isclose(d.sperling_rel, 0.01, rel_tol=1e-12) and math.isclose(d.unloading, 0.10, rel_tol=1e-12)
+    s = criteria_spread([_criteria(2.0, 0.20), _criteria(2.04, 0.21), _criteria(1.99, 0.25)])
+    assert math.isclose(s.sperling_rel, 0.05 / 2.04, rel_tol=1e-12)  # 1.99 against 2.04 (listed first), widest
+    assert math.isclose(s.unloading, 0.05, rel_tol=1e-9)
+
+
+def test_ride_criteria_are_compared_with_the_noise_floor_only_where_the_motion_diverges():
+    from comparison.study.config import REF_EXACT, TESTED
+    from comparison.study.metrics import ENGINE_TOL, FAIL, MISSING, PASS, _ride_criteria_vs_floor
+
+    tol = ENGINE_TOL["criteria"]
+    base = _criteria(2.0, 0.2)
+
+    def verdicts(test, runs):
+        rows = _ride_criteria_vs_floor("c", "quarter", "engine", TESTED[0], REF_EXACT, 100.0, test, base, runs)
+        return [r.verdict for r in rows]
+
+    same = _criteria(2.0 * (1 + 0.1 * tol), 0.2)
+    assert verdicts(same, None) == [PASS, PASS]  # point by point, no floor needed
+    off = _criteria(2.0 * (1 + 1e-3), 0.2)
+    diverging = [base, _criteria(2.0 * (1 + 8e-4), 0.2), _criteria(2.0 * (1 - 2e-4), 0.2)]  # spread 1e-3 of Wz
+    assert verdicts(off, diverging) == [PASS, PASS]  # within 2x the baseline's own spread
+    assert verdicts(_criteria(2.0 * (1 + 3e-3), 0.2), diverging) == [FAIL, PASS]  # beyond it
+    steady = [base, _criteria(2.0 * (1 + 0.1 * tol), 0.2), _criteria(2.0, 0.2)]
+    assert verdicts(off, steady) == [FAIL, PASS]  # the runs agree: the motion does not diverge
+    assert verdicts(off, None) == [MISSING, PASS]

@@ -31,8 +31,9 @@ def test_plans_are_pure_and_keys_stable():
 @pytest.mark.parametrize("make", [default_config, quick_config, tiny_config])
 def test_every_role_is_planned(make):
     plan = plan_study(make())
-    # the tiny study runs no engine under test in its nonlinear case, so it plans no attractor statistics
-    not_in_tiny = {"invariants", "invariants_floor"} if make is tiny_config else set()
+    # the tiny study runs no engine under test in its nonlinear case and on random track, so it plans no attractor
+    # statistics and no noise-floor rides
+    not_in_tiny = {"invariants", "invariants_floor", "ride_floor"} if make is tiny_config else set()
     assert {p.role for p in plan.items} >= set(ROLES) - not_in_tiny
     # Exudyn never runs the reference-only analyses
     assert not plan.select(variant=EXUDYN, role="lyap_tangent")
@@ -150,3 +151,15 @@ def test_a_regime_map_must_vary_a_case_of_the_study():
     bad = RegimeMapSpec("x", "no-such-case", "quarter", (100.0,), VaryAxis.linspace("carbody.mass_kg", 1e4, 2e4, 2))
     with pytest.raises(ValueError, match="regime_maps"):
         dataclasses.replace(tiny_config(), regime_maps=(bad,))
+
+
+def test_noise_floor_rides_are_the_baselines_at_every_speed_an_engine_under_test_rides():
+    c = default_config()
+    plan_ = plan_study(c)
+    for case in c.random_cases:
+        for model in c.models_of(case):
+            tested = {p.speed_kmh for p in plan_.select(case=case, model=model, variant=EXUDYN, role="ride")}
+            floor = plan_.select(case=case, model=model, role="ride_floor")
+            assert tested and {p.speed_kmh for p in floor} == tested
+            assert {p.variant for p in floor} == {REF_EXACT}
+            assert sorted({p.task.settings.perturbation_index for p in floor}) == list(range(1, c.floor_runs))

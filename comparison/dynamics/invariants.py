@@ -391,6 +391,16 @@ def perturbation_direction(n: int, index: int) -> np.ndarray:
     return u / np.linalg.norm(u)
 
 
+def perturbation(samples: np.ndarray, index: int, rel: float) -> np.ndarray:
+    """The noise floor's perturbation ``rel * s * u_index`` of a state, shape (k,) [SI].
+
+    ``s`` = :func:`comparison.dynamics.regimes.coordinate_scales` of the half-ranges of ``samples`` (n, k), the
+    motion so far; ``u_index`` = :func:`perturbation_direction`. Each coordinate moves by at most ``rel`` of its
+    half-range, so runs perturbed along different directions start equally close to the unperturbed one.
+    """
+    return rel * coordinate_scales(half_ranges(samples)) * perturbation_direction(samples.shape[1], index)
+
+
 # ---------------------------------------------------------------------------
 # One run's invariants
 # ---------------------------------------------------------------------------
@@ -505,8 +515,7 @@ def attractor_invariants(
         x = traj.y[-1]
         # 2. the perturbation, relative to the motion's scale over the first half of the transient
         if perturbed:
-            scales = coordinate_scales(half_ranges(traj.y))
-            dy = rel * scales * perturbation_direction(n_state, perturbation_index)
+            dy = perturbation(traj.y, perturbation_index, rel)
         x = x + dy
     # 3. the rest of the transient
     if t_first > t_pert:

@@ -18,6 +18,10 @@ from typing import ClassVar
 import numpy as np
 
 from comparison.dynamics import bifurcation as bf_defaults
+
+# at module level, unlike most analyses: its result type registers itself for the JSON round trip on import, so
+# that a store read in a fresh worker rebuilds an "attractor_invariants" entry; and the rides' noise floor uses it
+from comparison.dynamics import invariants as _invariants
 from comparison.dynamics import lyapunov as lyap_defaults
 from comparison.dynamics import orbits as orbits_defaults
 from comparison.dynamics.criteria import SPERLING_WELCH_SEGMENT_S, RideCriteria, orbit_criteria
@@ -700,20 +704,34 @@ class RideSettings:
         Sampling rate of the record [Hz].
     segment_s : float
         Welch segment of the stored spectrum [s] (Sperling's, criteria.SPERLING_WELCH_SEGMENT_S).
+    perturbation_index : int
+        0: the ride itself; ``k >= 1``: a noise-floor ride, perturbed half-way through the transient along
+        direction ``k`` (comparison.dynamics.invariants.perturbation), so that a motion which diverges is
+        compared with the spread of the baseline's own runs rather than point by point.
+    perturbation_rel : float
+        Size of that perturbation relative to each coordinate's half-range so far [-].
     """
 
     duration_s: float = 65.0
     transient_s: float = 5.0
     fs_hz: float = RIDE_SAMPLING_HZ
     segment_s: float = SPERLING_WELCH_SEGMENT_S
+    perturbation_index: int = 0
+    perturbation_rel: float = _invariants.DEFAULT_PERTURBATION_REL
 
     def __post_init__(self) -> None:
-        for name in ("duration_s", "fs_hz", "segment_s"):
+        for name in ("duration_s", "fs_hz", "segment_s", "perturbation_rel"):
             if not (getattr(self, name) > 0.0 and math.isfinite(getattr(self, name))):
                 raise ValueError(f"{name}: expected a positive finite number, got {getattr(self, name)!r}")
         if not 0.0 <= self.transient_s < self.duration_s - self.segment_s:
             raise ValueError(f"transient_s: expected >= 0 and one Welch segment before duration_s, got "
                              f"{self.transient_s!r}")
+        index = self.perturbation_index
+        if not (isinstance(index, int) and not isinstance(index, bool) and index >= 0):
+            raise ValueError(f"perturbation_index: expected an integer >= 0, got {index!r}")
+        if index > 0 and self.transient_s * self.fs_hz < 2.0:
+            raise ValueError("transient_s: a perturbed ride is perturbed half-way through the transient, which "
+                             f"needs at least two samples at fs_hz; got {self.transient_s!r} s")
 
 
 @dataclass(frozen=True, eq=False)
@@ -768,9 +786,17 @@ def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
     model = task.build_model()
     eq = model.static_equilibrium()
     t_eval = s.transient_s + np.arange(round((s.duration_s - s.transient_s) * s.fs_hz)) / s.fs_hz
-    traj = model.simulate(eq.state(), t_eval, task.speed_m_s)
     kind = model.track.kind
     empty = np.zeros(0)
+    y0, t0 = eq.state(), 0.0
+    if s.perturbation_index > 0:
+        t0 = round(0.5 * s.transient_s * s.fs_hz) / s.fs_hz
+        first = model.simulate(y0, np.arange(round(t0 * s.fs_hz) + 1) / s.fs_hz, task.speed_m_s)
+        if not first.status.ok:
+            return TaskOutput(RideResult(task.speed_m_s, kind, None, empty, empty, 0, empty, None, first.status,
+                                         f"transient: {first.message}"), None)
+        y0 = first.y[-1] + _invariants.perturbation(first.y, s.perturbation_index, s.perturbation_rel)
+    traj = model.simulate(y0, t_eval, task.speed_m_s, t0=t0)
     if not traj.status.ok or traj.t.size != t_eval.size:
         return TaskOutput(RideResult(task.speed_m_s, kind, None, empty, empty, 0, empty, None,
                                      traj.status if not traj.status.ok else Status.SOLVER_FAILURE,
@@ -897,10 +923,6 @@ def run_fd_steps(task: Task, seed: np.ndarray | None) -> TaskOutput:
 
 
 # -- statistical invariants at chaotic speeds (issue 15.3) ----------------------------------------
-
-# Imported at module level, unlike the analyses above: the result type registers itself for the JSON round
-# trip on import, so that a store read in a fresh worker rebuilds an "attractor_invariants" entry.
-from comparison.dynamics import invariants as _invariants  # noqa: E402
 
 
 @dataclass(frozen=True)

@@ -117,6 +117,7 @@ ROLES = (
     "invariants",
     "invariants_floor",
     "ride",
+    "ride_floor",
 )
 
 #: The groups of cases, each with its own roles per variant.
@@ -136,8 +137,10 @@ NONLINEAR_ROLES = ("static", "bf_short", "bf_settled", "orbit", "orbit_fd", "lya
 #: ``invariants`` / ``invariants_floor``: in the nonlinear cases, at every speed an engine under test runs, the
 #: attractor's statistical invariants of that engine and of the baseline, and ``floor_runs - 1`` more baseline
 #: runs from perturbed initial states (the noise floor), so that a chaotic speed is compared by what exists
-#: there rather than point by point.
-DERIVED_ROLES = ("orbit_fd", "fd_steps", "invariants", "invariants_floor")
+#: there rather than point by point. ``ride_floor``: at every speed an engine under test rides, ``floor_runs - 1``
+#: more baseline rides perturbed half-way through the transient, so that railway criteria of a motion that
+#: diverges (wheels leaving the rail) are compared with the spread of the baseline's own runs.
+DERIVED_ROLES = ("orbit_fd", "fd_steps", "invariants", "invariants_floor", "ride_floor")
 
 #: Roles that need the engine's exact tangent-linear flow.
 TANGENT_ROLES = ("lyap_tangent",)

@@ -29,10 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from comparison.dynamics.criteria import RideCriteria
+from comparison.dynamics.criteria import RideCriteria, criteria_difference, criteria_spread
 from comparison.dynamics.invariants import (
+    FLOOR_FACTOR,
     MIN_FLOOR_RUNS,
     MLE_SIGMAS,
+    VERDICT_INDISTINGUISHABLE,
     AttractorInvariants,
     compare_invariants,
     noise_floor,
@@ -439,7 +441,15 @@ def _metrics_one(
     # railway criteria of the rides on random track (the same stored profile under both)
     for p in plan.select(case=case, model=model, variant=test, role="ride"):
         ra, rb = pair("ride", p.speed_kmh, RideResult)
-        _add_criteria(add, p.speed_kmh, "ride", ra.criteria if ra else None, rb.criteria if rb else None, comparison)
+        a, b = (r.criteria if r else None for r in (ra, rb))
+        floor_planned = [q for q in plan.select(case=case, model=model, variant=base, role="ride_floor")
+                         if math.isclose(q.speed_kmh, p.speed_kmh, abs_tol=1e-9)]
+        if not floor_planned or a is None or b is None:
+            _add_criteria(add, p.speed_kmh, "ride", a, b, comparison)
+            continue
+        floor = [getattr(ok_result(store, q, RideResult), "criteria", None) for q in floor_planned]
+        rows += _ride_criteria_vs_floor(case, model, comparison, test, base, p.speed_kmh, a, b,
+                                        None if any(f is None for f in floor) else [b, *floor])
 
     # MLE by the trajectory methods, against their uncertainties
     for role in ("lyap_tangent", "lyap_benettin"):
@@ -526,6 +536,46 @@ def _add_criteria(add, speed: float, source: str, a: RideCriteria | None, b: Rid
     add("criteria", f"max |d (dQ/Q0)| over the wheels ({label})", speed,
         float(np.max(np.abs(a.unloading - b.unloading))), _tol(comparison, "criteria"), "-",
         f"max dQ/Q0 {b.max_unloading:.4g} (baseline)")
+
+
+def _ride_criteria_vs_floor(case: str, model: str, comparison: str, test: Variant, base: Variant, speed: float,
+                            a: RideCriteria, b: RideCriteria, runs: list[RideCriteria] | None) -> list[Metric]:
+    """A ride's criteria against the baseline's, where the baseline also rode from perturbed states (``ride_floor``).
+
+    Point by point first (the same profile, the same equations: the tolerance of ``_add_criteria``). Where that
+    fails and the baseline's own runs differ by more than the tolerance, the motion diverges (wheels leaving the
+    rail) and no two runs give the same record: the difference then passes when it is at most FLOOR_FACTOR times
+    the largest pairwise difference among the baseline's runs, the test of the attractors' invariants
+    (comparison.dynamics.invariants). Where the runs do not diverge, the point-by-point verdict stands.
+    """
+    tol = _tol(comparison, "criteria")
+    diff = criteria_difference(a, b)
+    spread = criteria_spread(runs) if runs is not None else None
+    rows = []
+    for name, value, floor in (
+        ("max |d Wz| / Wz over the floor points (ride record)", diff.sperling_rel,
+         spread.sperling_rel if spread else math.nan),
+        ("max |d (dQ/Q0)| over the wheels (ride record)", diff.unloading, spread.unloading if spread else math.nan),
+    ):
+        threshold, verdict = tol, verdict_of(value, tol, comparison)
+        seen = (f"the baseline's {len(runs)} runs from perturbed states differ by up to {floor:.3g}"
+                if runs is not None else "")
+        if value <= tol:
+            detail = f"point by point; {seen}" if seen else "point by point"
+        elif runs is None:
+            verdict, detail = MISSING, "beyond the point-by-point tolerance; noise-floor ride missing or failed"
+        elif floor > tol:
+            threshold = FLOOR_FACTOR * floor
+            verdict = PASS if value <= threshold else FAIL
+            detail = (f"{seen}: the motion diverges, so it is compared with that spread, {VERDICT_INDISTINGUISHABLE}"
+                      f" when <= {FLOOR_FACTOR:g} x it" if verdict == PASS else
+                      f"{seen}: the motion diverges, but the difference is over {FLOOR_FACTOR:g} x that spread")
+        else:
+            detail = f"point by point; {seen}, within the tolerance: the motion does not diverge"
+        rows.append(Metric(case, model, comparison, "criteria", name, speed, float(value), float(threshold), "-",
+                           verdict, detail + f" (Wz {', '.join(f'{k} {w:.4g}' for k, w in b.sperling().items())}, "
+                           f"max dQ/Q0 {b.max_unloading:.4g}, baseline)", test.label, base.label))
+    return rows
 
 
 #: The planar model the full 3D wagon reduces to on identical rails.

@@ -38,6 +38,7 @@ ROLE_ANALYSIS = {
     "invariants": "invariants",
     "invariants_floor": "invariants",
     "ride": "ride",
+    "ride_floor": "ride",
 }
 
 # ---------------------------------------------------------------------------------------------
@@ -137,6 +138,15 @@ def plan_study(config: StudyConfig) -> StudyPlan:
             add(case, model, REF_EXACT, "invariants_floor", speeds,
                 dataclasses.replace(c.invariants, perturbation_index=k))
 
+    def add_ride_floor(case: Case, model: str, group: str, variants: tuple[Variant, ...]) -> None:
+        # at every speed an engine under test rides: the baseline's rides perturbed along directions 1 .. K-1
+        base = c.runs_of(REF_EXACT).run("ride", group)
+        if base is None:
+            return
+        speeds = sorted({s for v in variants if v != REF_EXACT for s in c.runs_of(v).speeds("ride", group)})
+        for k in range(1, c.floor_runs):
+            add(case, model, REF_EXACT, "ride_floor", speeds, dataclasses.replace(base.settings, perturbation_index=k))
+
     for case in c.cases:
         for model in c.models_of(case.name):
             group = c.group_of(case.name, model)
@@ -163,6 +173,7 @@ def plan_study(config: StudyConfig) -> StudyPlan:
                     chain(case, model, REF_EXACT, "orbit_fd", fd_speeds, c.orbit_fd)
                 if nonlinear:
                     add_invariants(case, model, variants)
+                add_ride_floor(case, model, group, variants)
                 for s in fd_speeds:
                     seed = exact_orbits.get(float(s))
                     items.append(PlannedTask(case.name, model, REF_EXACT, "fd_steps", float(s), _task(
