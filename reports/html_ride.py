@@ -110,6 +110,11 @@ def ride_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fi
     return body
 
 
+#: A ride's Sperling index differs from the orbit's by a resolved amount when by more than this many of its
+#: standard errors (about 5 % two-sided for a Gaussian error).
+UNRESOLVED_SIGMAS = 2.0
+
+
 def _worse(cosine: float, random: float) -> str:
     """Which track gives the larger value (equal when both are the same, e.g. a contact open on both)."""
     return "equal" if cosine == random else "FRA 5" if random > cosine else "cosine dip"
@@ -127,21 +132,29 @@ def _worse_table(plan: StudyPlan, store: ResultStore, num, td, table) -> str:
             for p in plan.select(case=rnd_case, model=model, variant=REF_EXACT, role="ride"):
                 orbit_planned = plan.find(cos_case, model, REF_EXACT, "orbit", p.speed_kmh)
                 a = _criteria(store, orbit_planned, "orbit") if orbit_planned is not None else None
-                b = _criteria(store, p, "ride")
+                ride = ok_result(store, p, RideResult)
+                b = ride.criteria if ride is not None else None
                 if a is None or b is None:
                     continue
+                se = ride.sperling_relative_se * _wz(b)
                 worse_wz = _worse(_wz(a), _wz(b))
+                if abs(_wz(b) - _wz(a)) <= UNRESOLVED_SIGMAS * se:
+                    worse_wz += f" (not resolved: within {UNRESOLVED_SIGMAS:g} standard errors)"
                 worse_q = _worse(a.max_unloading, b.max_unloading)
                 rows.append(td(cos_case) + td(model) + td(f"{p.speed_kmh:g}") + num(_wz(a))
-                            + num(_wz(b)) + td(worse_wz) + num(a.max_unloading)
+                            + num(_wz(b)) + num(se) + td(worse_wz) + num(a.max_unloading)
                             + num(b.max_unloading) + td(worse_q))
     if not rows:
         return ""
     return ("<h3>Which is worse for the wagon: the cosine dip or FRA class 5 track?</h3>"
             "<p>reference/exact, the same wagon and speed: the period-1 orbit on the paper's cosine dip against a "
             "ride on FRA class 5 random track (seed 0), by Sperling's index at the centre floor point and by the "
-            "largest wheel unloading. Where no period-1 orbit exists on the cosine track the speed is left out.</p>"
-            + table(["wagon", "model", "speed [km/h]", "Wz cosine", "Wz FRA 5", "worse (Wz)", "dQ/Q0 cosine",
+            "largest wheel unloading. Where no period-1 orbit exists on the cosine track the speed is left out. "
+            "A ride's Sperling index is a sample: its standard error (first order, from the linear prediction's "
+            "spectrum and the record's length, docs/analyses.md §10) is large where the car body's narrow modes "
+            "carry the weighted power; the cosine orbit's is exact.</p>"
+            + table(["wagon", "model", "speed [km/h]", "Wz cosine", "Wz FRA 5", "its standard error", "worse (Wz)",
+                     "dQ/Q0 cosine",
                      "dQ/Q0 FRA 5", "worse (dQ/Q0)"], rows, attrs=' id="track-comparison"'))
 
 

@@ -759,6 +759,11 @@ class RideResult(AnalysisResult):
         The measured against the expected PSD, band by band (random track only).
     status : Status
     message : str
+    sperling_relative_se : float
+        On random track: the relative standard error of the centre point's Sperling index from a record of this
+        length, ``0.15 x`` that of the B²-weighted power of the linear prediction over Sperling's band
+        (comparison.dynamics.linear_response.band_relative_se; first order in the error); NaN on the cosine
+        track (a deterministic motion) [-].
     """
 
     result_type: ClassVar[str] = "ride"
@@ -773,14 +778,21 @@ class RideResult(AnalysisResult):
     band_check: BandComparison | None
     status: Status
     message: str = ""
+    sperling_relative_se: float = math.nan
 
 
 def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
     """Simulate from static equilibrium on the case's track and record the criteria and the spectrum."""
     import scipy.signal
 
-    from comparison.dynamics.criteria import floor_acceleration, record_criteria
-    from comparison.dynamics.linear_response import band_comparison, expected_welch_psd
+    from comparison.dynamics.criteria import (
+        SPERLING_BAND_HZ,
+        SPERLING_EXPONENT,
+        floor_acceleration,
+        record_criteria,
+        sperling_weighting,
+    )
+    from comparison.dynamics.linear_response import band_comparison, band_relative_se, expected_welch_psd
 
     s: RideSettings = task.settings
     model = task.build_model()
@@ -812,14 +824,18 @@ def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
     f, pxx = scipy.signal.welch(a, fs=s.fs_hz, window="hann", nperseg=nper, noverlap=nper // 2, detrend="constant")
     n_seg = 1 + (a.size - nper) // (nper // 2)
     keep = f <= RIDE_PSD_MAX_HZ
-    expected, check = empty, None
+    expected, check, wz_se = empty, None, math.nan
     if kind == "random":
         prediction = expected_welch_psd(model.layout, model.params, eq.contact_forces, 0.0, task.speed_m_s,
                                         s.fs_hz, nper)
         expected = prediction.welch[keep]
         check = band_comparison(f[keep], pxx[keep], prediction, a.size / s.fs_hz)
+        fine_f = np.arange(1, prediction.fine.size + 1) * prediction.fine_df_hz
+        weighted = sperling_weighting(fine_f) ** 2 * prediction.fine
+        wz_se = SPERLING_EXPONENT * band_relative_se(prediction.fine_df_hz, weighted, SPERLING_BAND_HZ,
+                                                     a.size / s.fs_hz)
     return TaskOutput(RideResult(task.speed_m_s, kind, criteria, f[keep], pxx[keep], int(n_seg), expected, check,
-                                 Status.SUCCESS), None)
+                                 Status.SUCCESS, sperling_relative_se=float(wz_se)), None)
 
 
 # -- the finite-difference step study of the Floquet multipliers (issue 15.2) ---------------------
