@@ -15,7 +15,7 @@ import numpy as np
 
 from comparison.pipeline.runners import OrbitPoint
 from comparison.pipeline.store import ResultStore
-from comparison.study.config import FULL_KIND, REF_EXACT
+from comparison.study.config import FULL_KIND, REF_EXACT, TESTED
 from comparison.study.metrics import Metric, ok_result
 from comparison.study.plan import StudyPlan
 from reports.figures import Panel, Series
@@ -109,10 +109,15 @@ def full_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fi
             "bounce, pitch and roll, four wheelsets in bounce and roll, eight Hertz contacts, left and right rails. "
             "The 3D data (roll and yaw inertias, lateral spacings) are assumptions: the paper has none. On identical "
             "rails it must reproduce the half model exactly, roll staying zero; on the unequal-rail presets the rails "
-            "excite roll. The reference shoots its orbits (exact tangent) over the grid; Exudyn computes the static "
-            "state, the modes and a 20 s record, but not the full model's orbits: its central-difference shooting "
-            "of 17 DOF integrates 69 copies per Newton iteration, measured 81 s per iteration on 2 cores (the "
-            "tree-structured bodies' markers dominate the step), too dear for the default report.</p>")
+            "excite roll. The reference shoots its orbits (exact tangent) over the grid. "
+            + "".join(f"{v.label} computes the static state, the modes and a 20 s record, and shoots the orbit at "
+                      f"{', '.join(f'{x:g}' for x in speeds)} km/h only: its central-difference shooting of 17 DOF "
+                      "integrates 69 copies per Newton iteration, about 200 s per speed on 2 cores (the "
+                      "tree-structured bodies' markers dominate the step; benchmarks workload 8). "
+                      for v in TESTED if v in [r.variant for r in c.variants]
+                      for speeds in [sorted({p.speed_kmh for p in plan.select(model=FULL_KIND, variant=v,
+                                                                                 role="orbit")})])
+            + "</p>")
     rows = _metric_rows(metrics, td, num, ("reduction",))
     if rows:
         body += ("<h3>Reduction to the half model (identical rails)</h3>"

@@ -540,6 +540,7 @@ class Sizing:
     full_orbit_speeds_kmh: tuple[float, ...] = ()
     full_run_speeds_kmh: tuple[float, ...] = ()
     tested_full_run_speeds_kmh: tuple[float, ...] = ()
+    tested_full_orbit_speeds_kmh: tuple[float, ...] = ()
     full_run: SignalsSettings = SignalsSettings(transient_periods=0, n_periods=51, samples_per_period=32)
 
 
@@ -617,7 +618,8 @@ def build_config(
             RoleRun("orbit", s.nonlinear_tested_speeds_kmh, orbit),
         )
         random = (static, RoleRun("ride", s.tested_ride_speeds_kmh, s.ride)) if s.tested_ride_speeds_kmh else ()
-        full = (static, RoleRun("signals", s.tested_full_run_speeds_kmh, s.full_run))
+        full = (static, RoleRun("signals", s.tested_full_run_speeds_kmh, s.full_run),
+                RoleRun("orbit", s.tested_full_orbit_speeds_kmh, orbit))
         return VariantRuns(v, study_solver(v.engine), linear, nonlinear, random, full, cases=s.tested_cases,
                            nonlinear_models=s.nonlinear_tested_models)
 
@@ -712,6 +714,9 @@ DEFAULT_SIZING = Sizing(
     full_orbit_speeds_kmh=(60.0, 80.0, 100.0, 120.0, 140.0, 160.0),
     full_run_speeds_kmh=(100.0,),
     tested_full_run_speeds_kmh=(100.0,),
+    # an engine under test shoots the full wagon's orbit at one speed: Exudyn's FD shooting of 17 DOF over
+    # 69 copies takes about 200 s there (benchmarks workload 8), the reference's 0.4 s
+    tested_full_orbit_speeds_kmh=(100.0,),
 )
 
 

@@ -19,7 +19,7 @@ from comparison.pipeline.sweep import SweepReport, run_tasks
 from comparison.pipeline.tasks import Task, speed_chain, unique_tasks
 from comparison.study.config import REF_EXACT, Case, StudyConfig, Variant
 from comparison.study.regime_map import RegimeMapPlan, RegimeMapSpec, plan_regime_map
-from wagon.model import SolverSettings, kmh_to_m_s, m_s_to_kmh
+from wagon.model import SolverSettings, dof_names, kmh_to_m_s, m_s_to_kmh
 
 #: Role -> analysis (a name of comparison.pipeline.tasks.ANALYSES).
 ROLE_ANALYSIS = {
@@ -209,7 +209,8 @@ def run_study(
     (``None``: the local pool of ``workers``)."""
     # Expensive chains first: the scheduler starts ready tasks in list order, and the long sequential
     # Exudyn orbit chains bound the wall time, so they must not wait behind hundreds of cheap tasks.
-    tasks = sorted(plan.tasks(), key=lambda task: -engine_spec(task.engine).relative_cost)
+    # A model's cost grows with its coordinates (the full wagon's Exudyn orbit is the single longest task).
+    tasks = sorted(plan.tasks(), key=lambda task: -engine_spec(task.engine).relative_cost * len(dof_names(task.model)))
     return run_tasks(tasks, store, workers=workers, progress=progress, desc="study", executor=executor)
 
 
