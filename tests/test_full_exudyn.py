@@ -15,7 +15,7 @@ import pytest
 import mbs_models
 import reference_ode
 from comparison.dynamics.orbits import first_periodic_section, seed_from_static, shoot_orbit
-from comparison.study.metrics import ENGINE_TOL
+from comparison.study.metrics import ENGINE_TOL, relative_max_difference
 from mbs_models.planar import PlanarSystem
 from mbs_models.solver import ChunkSolver, StepGrid, silent_settings
 from mbs_models.spatial import SpatialSystem
@@ -321,3 +321,31 @@ def test_unequal_rails_20s_run_matches_reference_exact_and_rolls(unequal):
     print(f"20 s engine error, max over coordinates (of each one's range): {err.max():.3g}")
     assert err.max() <= ENGINE_TOL["time_history"]
     assert np.abs(tr_x.y[:, _roll(exu_model)[:7]]).max() > 1e-6  # roll is excited [rad]
+
+
+@pytest.mark.slow
+def test_unequal_rails_orbit_and_floquet_multipliers_match_reference_exact(unequal):
+    """The 100 km/h period-1 orbit and its multipliers, both engines by central differences (the study's engine
+    comparison: the FD method error cancels), at the planar engine tolerances. About 200 s per preset for Exudyn's
+    69 copies (benchmarks workload 8)."""
+    from comparison.dynamics.orbits import match_multipliers
+
+    orbits = []
+    for model in unequal:
+        seed, status, message = seed_from_static(model, SPEED, 20)
+        assert status.ok, message
+        orbit = shoot_orbit(model, SPEED, seed, monodromy="fd-central")
+        assert orbit.converged, orbit.message
+        orbits.append(orbit)
+    ox, orr = orbits
+    ref = unequal[1]
+    T, n0 = first_periodic_section(ref, SPEED)
+    profile = ref.simulate(orr.poincare_state, n0 * T + np.linspace(0.0, T, 129), SPEED, t0=n0 * T)
+    # the study's measure (metrics.relative_max_difference: each coordinate's range, at least RANGE_REL_FLOOR of
+    # the largest; on the antiphase orbit the car body's bounce rate moves 5e-9 m/s and differs by round-off)
+    orbit_error = relative_max_difference(ox.poincare_state, orr.poincare_state, np.ptp(profile.y, axis=0))
+    floquet_error = match_multipliers(ox.multipliers, orr.multipliers)
+    print(f"orbit {orbit_error:.3g} of range, multipliers {floquet_error:.3g}")
+    assert orbit_error <= ENGINE_TOL["orbit"]
+    assert floquet_error <= ENGINE_TOL["floquet"]
+    assert np.max(np.abs(orr.poincare_state[_roll(ref)[:7]])) > 1e-6  # a rolling orbit

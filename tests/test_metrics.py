@@ -41,6 +41,15 @@ def test_relative_max_difference_per_column_range():
     assert math.isclose(relative_max_difference(a, b, np.array([1.0, 20.0])), 0.1, rel_tol=1e-12)
     # a zero-range column is skipped (its difference has no scale)
     assert math.isclose(relative_max_difference(a, b, np.array([0.0, 20.0])), 0.05, rel_tol=1e-12)
+    # a column that barely moves is measured against RANGE_REL_FLOOR of the largest range, not its own
+    from comparison.study.metrics import RANGE_REL_FLOOR
+
+    big = 1.0e3
+    assert math.isclose(relative_max_difference(np.array([[0.0]]), np.array([[1e-12]]), np.array([1e-8])), 1e-4,
+                        rel_tol=1e-9)  # alone, its own range
+    assert math.isclose(relative_max_difference(np.array([[0.0, 0.0]]), np.array([[1e-12, 0.0]]),
+                                                np.array([1e-8, big])), 1e-12 / (RANGE_REL_FLOOR * big),
+                        rel_tol=1e-9)
 
 
 def _orbit(mults) -> OrbitResult:

@@ -103,6 +103,14 @@ MLE_FLOOR_PER_S = 1.0e-3
 #: Relative sizes below this are treated as zero motion (SI): 1 nm, regimes.DEFAULT_ABS_SIZE_FLOOR.
 SIZE_FLOOR = 1.0e-9
 
+#: A coordinate's scale in :func:`relative_max_difference` is at least this fraction of the largest one compared:
+#: the integrators' round-off couples every coordinate to the largest motions, so a coordinate that barely moves
+#: is resolved only to ~eps sqrt(steps) of those. Measured on the full wagon's antiphase-rail orbit at 100 km/h:
+#: the car body's bounce rate moves 5.2e-9 m/s while the wheelsets roll at 0.24 rad/s, and the engines differ
+#: there by 5.8e-15 m/s (round-off), 1.1e-6 of its own range and 2.4e-14 of the largest; every other coordinate
+#: agrees to 5e-9 of its own range or better. 1e-6 is far above that round-off and far below any motion studied.
+RANGE_REL_FLOOR = 1.0e-6
+
 ANALYSES = (
     "static", "modes", "time_history", "poincare", "orbit", "floquet", "mle", "regime", "bifurcation_speeds",
     "statistics", "criteria", "psd",
@@ -229,14 +237,16 @@ def regime_for(
 
 
 def relative_max_difference(a: np.ndarray, b: np.ndarray, scale: np.ndarray) -> float:
-    """``max_j max_t |a_tj - b_tj| / scale_j`` over columns with ``scale_j > SIZE_FLOOR`` (NaN if none)."""
+    """``max_j max_t |a_tj - b_tj| / s_j`` over columns with ``scale_j > SIZE_FLOOR`` (NaN if none), with
+    ``s_j = max(scale_j, RANGE_REL_FLOOR max_k scale_k)``."""
     a, b, scale = np.atleast_2d(a), np.atleast_2d(b), np.asarray(scale, dtype=float)
     if a.shape != b.shape or a.size == 0:
         return math.nan
     cols = scale > SIZE_FLOOR
     if not np.any(cols):
         return float(np.max(np.abs(a - b)))
-    return float(np.max(np.abs(a[:, cols] - b[:, cols]) / scale[cols]))
+    s = np.maximum(scale[cols], RANGE_REL_FLOOR * np.max(scale[cols]))
+    return float(np.max(np.abs(a[:, cols] - b[:, cols]) / s))
 
 
 def hausdorff(a: np.ndarray, b: np.ndarray) -> float:
