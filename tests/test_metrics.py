@@ -131,13 +131,16 @@ def _criteria(wz: float, unloading: float):
 
 
 def test_criteria_difference_and_spread_are_the_largest_over_points_wheels_and_pairs():
-    from comparison.dynamics.criteria import criteria_difference, criteria_spread
+    from comparison.study.metrics import SPERLING_JUST_NOTICEABLE, criteria_difference, criteria_spread
 
     d = criteria_difference(_criteria(2.02, 0.30), _criteria(2.0, 0.20))
     assert math.isclose(d.sperling_rel, 0.01, rel_tol=1e-12) and math.isclose(d.unloading, 0.10, rel_tol=1e-12)
     s = criteria_spread([_criteria(2.0, 0.20), _criteria(2.04, 0.21), _criteria(1.99, 0.25)])
     assert math.isclose(s.sperling_rel, 0.05 / 2.04, rel_tol=1e-12)  # 1.99 against 2.04 (listed first), widest
     assert math.isclose(s.unloading, 0.05, rel_tol=1e-9)
+    # an imperceptible index (Wz < 1, "just noticeable") is compared absolutely: 1e-7 apart at Wz 0.03
+    tiny = criteria_difference(_criteria(0.03 + 1e-7, 0.0), _criteria(0.03, 0.0))
+    assert math.isclose(tiny.sperling_rel, 1e-7 * 1.1 / SPERLING_JUST_NOTICEABLE, rel_tol=1e-6)
 
 
 def test_ride_criteria_are_compared_with_the_noise_floor_only_where_the_motion_diverges():

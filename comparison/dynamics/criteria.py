@@ -573,39 +573,6 @@ class RideCriteria(AnalysisResult):
         return {name: float(w) for name, w in zip(self.floor_points, self.sperling_wz, strict=True)}
 
 
-@dataclass(frozen=True)
-class CriteriaDifference:
-    """How far apart two motions' railway criteria are.
-
-    Attributes
-    ----------
-    sperling_rel : float
-        ``max |Wz_a - Wz_b| / |Wz_b|`` over the floor points [-].
-    unloading : float
-        ``max |(ΔQ/Q0)_a - (ΔQ/Q0)_b|`` over the wheels [-].
-    """
-
-    sperling_rel: float
-    unloading: float
-
-
-def criteria_difference(a: RideCriteria, b: RideCriteria) -> CriteriaDifference:
-    """The difference of ``a``'s criteria from ``b``'s (``b`` the baseline: Wz relative to it)."""
-    if a.sperling_wz.shape != b.sperling_wz.shape or a.unloading.shape != b.unloading.shape:
-        raise ValueError("criteria: expected the same floor points and wheels in both motions")
-    wz = np.abs(a.sperling_wz - b.sperling_wz) / np.maximum(np.abs(b.sperling_wz), np.finfo(float).tiny)
-    return CriteriaDifference(float(np.max(wz)), float(np.max(np.abs(a.unloading - b.unloading))))
-
-
-def criteria_spread(runs: typing.Sequence[RideCriteria]) -> CriteriaDifference:
-    """The largest pairwise :func:`criteria_difference` among ``runs`` (>= 2), each criterion on its own: the
-    noise floor of motions that differ by a perturbation only (comparison.dynamics.invariants.FLOOR_FACTOR)."""
-    if len(runs) < 2:
-        raise ValueError(f"runs: expected at least 2 motions for a spread, got {len(runs)}")
-    pairs = [criteria_difference(a, b) for i, b in enumerate(runs) for a in runs[i + 1:]]
-    return CriteriaDifference(max(d.sperling_rel for d in pairs), max(d.unloading for d in pairs))
-
-
 def periodic_harmonics(x: np.ndarray, duration_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Frequencies [Hz] and peak amplitudes of the harmonics of one period of a periodic signal.
 

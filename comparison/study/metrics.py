@@ -24,12 +24,12 @@ Nothing here simulates: metrics are computed from stored results only.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from comparison.dynamics.criteria import RideCriteria, criteria_difference, criteria_spread
+from comparison.dynamics.criteria import RideCriteria
 from comparison.dynamics.invariants import (
     FLOOR_FACTOR,
     MIN_FLOOR_RUNS,
@@ -540,12 +540,55 @@ def _add_criteria(add, speed: float, source: str, a: RideCriteria | None, b: Rid
         add("criteria", f"railway criteria ({label})", speed, math.nan, _tol(comparison, "criteria"), "-",
             "task missing or failed")
         return
-    wz = float(np.max(np.abs(a.sperling_wz - b.sperling_wz) / np.maximum(np.abs(b.sperling_wz), SIZE_FLOOR)))
-    add("criteria", f"max |d Wz| / Wz over the floor points ({label})", speed, wz, _tol(comparison, "criteria"),
-        "-", f"Wz {', '.join(f'{k} {w:.4g}' for k, w in b.sperling().items())} ({label}, baseline)")
-    add("criteria", f"max |d (dQ/Q0)| over the wheels ({label})", speed,
-        float(np.max(np.abs(a.unloading - b.unloading))), _tol(comparison, "criteria"), "-",
-        f"max dQ/Q0 {b.max_unloading:.4g} (baseline)")
+    d = criteria_difference(a, b)
+    add("criteria", f"max |d Wz| / Wz over the floor points ({label})", speed, d.sperling_rel,
+        _tol(comparison, "criteria"), "-", f"Wz {', '.join(f'{k} {w:.4g}' for k, w in b.sperling().items())} "
+        f"({label}, baseline; relative to Wz or {SPERLING_JUST_NOTICEABLE:g}, whichever is larger)")
+    add("criteria", f"max |d (dQ/Q0)| over the wheels ({label})", speed, d.unloading, _tol(comparison, "criteria"),
+        "-", f"max dQ/Q0 {b.max_unloading:.4g} (baseline)")
+
+
+#: Sperling's comfort scale: Wz = 1 is "just noticeable" (2 clearly noticeable, ... 4 extremely unpleasant; Sperling
+#: & Betzhold 1956, as tabulated in Garg & Dukkipati, Dynamics of Railway Vehicle Systems, 1984). A Wz difference is
+#: taken relative to the baseline's Wz, or to this where that is smaller: relative accuracy of an imperceptible
+#: index measures round-off, not the ride. Measured: on antiphase rails the full wagon's car body barely moves
+#: vertically (Wz 0.03 at 100 km/h, floor accelerations ~1e-7 m/s^2 beside wheelset accelerations of m/s^2) and the
+#: engines' orbit harmonics give Wz 4.9e-6 apart relative to it, 1.9e-7 absolute.
+SPERLING_JUST_NOTICEABLE = 1.0
+
+
+@dataclass(frozen=True)
+class CriteriaDifference:
+    """How far apart two motions' railway criteria are.
+
+    Attributes
+    ----------
+    sperling_rel : float
+        ``max |Wz_a - Wz_b| / |Wz_b|`` over the floor points [-].
+    unloading : float
+        ``max |(ΔQ/Q0)_a - (ΔQ/Q0)_b|`` over the wheels [-].
+    """
+
+    sperling_rel: float
+    unloading: float
+
+
+def criteria_difference(a: RideCriteria, b: RideCriteria) -> CriteriaDifference:
+    """The difference of ``a``'s criteria from ``b``'s (``b`` the baseline: Wz relative to it, or to
+    :data:`SPERLING_JUST_NOTICEABLE` where it is smaller)."""
+    if a.sperling_wz.shape != b.sperling_wz.shape or a.unloading.shape != b.unloading.shape:
+        raise ValueError("criteria: expected the same floor points and wheels in both motions")
+    wz = np.abs(a.sperling_wz - b.sperling_wz) / np.maximum(np.abs(b.sperling_wz), SPERLING_JUST_NOTICEABLE)
+    return CriteriaDifference(float(np.max(wz)), float(np.max(np.abs(a.unloading - b.unloading))))
+
+
+def criteria_spread(runs: Sequence[RideCriteria]) -> CriteriaDifference:
+    """The largest pairwise :func:`criteria_difference` among ``runs`` (>= 2), each criterion on its own: the
+    noise floor of motions that differ by a perturbation only (FLOOR_FACTOR)."""
+    if len(runs) < 2:
+        raise ValueError(f"runs: expected at least 2 motions for a spread, got {len(runs)}")
+    pairs = [criteria_difference(a, b) for i, b in enumerate(runs) for a in runs[i + 1:]]
+    return CriteriaDifference(max(d.sperling_rel for d in pairs), max(d.unloading for d in pairs))
 
 
 def _ride_criteria_vs_floor(case: str, model: str, comparison: str, test: Variant, base: Variant, speed: float,
