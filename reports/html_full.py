@@ -110,10 +110,12 @@ def full_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fi
             "The 3D data (roll and yaw inertias, lateral spacings) are assumptions: the paper has none. On identical "
             "rails it must reproduce the half model exactly, roll staying zero; on the unequal-rail presets the rails "
             "excite roll. The reference shoots its orbits (exact tangent) over the grid. "
-            + "".join(f"{v.label} computes the static state, the modes and a 20 s record, and shoots the orbit at "
-                      f"{', '.join(f'{x:g}' for x in speeds)} km/h only: its central-difference shooting of 17 DOF "
-                      "integrates 69 copies per Newton iteration, about 200 s per speed on 2 cores (the "
-                      "tree-structured bodies' markers dominate the step; benchmarks workload 8). "
+            + "".join(f"{v.label} computes the static state, the modes and a 20 s record, and "
+                      + (f"shoots the orbit at {', '.join(f'{x:g}' for x in speeds)} km/h only" if speeds else
+                         "no orbit of the full model in this study")
+                      + ": its central-difference shooting of 17 DOF integrates 69 copies per Newton iteration, "
+                      "about 200 s per speed on 2 cores (the tree-structured bodies' markers dominate the step; "
+                      "benchmarks workload 8). "
                       for v in TESTED if v in [r.variant for r in c.variants]
                       for speeds in [sorted({p.speed_kmh for p in plan.select(model=FULL_KIND, variant=v,
                                                                                  role="orbit")})])

@@ -163,3 +163,9 @@ def test_noise_floor_rides_are_the_baselines_at_every_speed_an_engine_under_test
             assert tested and {p.speed_kmh for p in floor} == tested
             assert {p.variant for p in floor} == {REF_EXACT}
             assert sorted({p.task.settings.perturbation_index for p in floor}) == list(range(1, c.floor_runs))
+
+
+@pytest.mark.parametrize("make", [quick_config, tiny_config])
+def test_the_quick_and_test_studies_leave_out_exudyns_200_s_full_wagon_orbit(make):
+    assert not plan_study(make()).select(model="full", variant=EXUDYN, role="orbit")
+    assert plan_study(default_config()).select(model="full", variant=EXUDYN, role="orbit")

@@ -30,7 +30,7 @@ band-limited signal, whose variance for a Gaussian process is (Bendat & Piersol,
 so its relative standard error ``sqrt(var) / R_b(0)`` follows from the predicted spectrum's *shape*: ``1 /
 sqrt(B T)`` for a flat band of width ``B``, far larger where the power sits in narrow peaks (the car body's
 modes, ``zeta f`` ~ 0.003 Hz) or between the wheelbase filter's notches. A count of Welch bins and segments,
-which assumes a flat band, understates it there (measured: 0.17 against 0.92 in 0.5-1 Hz, 0.032 against 0.11
+which assumes a flat band, understates it there (measured: 0.17 against 0.73 in 0.5-1 Hz, 0.032 against 0.11
 in 16-30 Hz for the paper wagon at 70 km/h, 60 s record). ``tests/test_linear_response.py`` checks the formula
 against Monte Carlo Welch estimates of a white and a lightly damped resonant process.
 """

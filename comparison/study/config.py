@@ -769,6 +769,8 @@ QUICK_SIZING = dataclasses.replace(
     full_orbit_speeds_kmh=(100.0,),
     full_run_speeds_kmh=(100.0,),
     tested_full_run_speeds_kmh=(),
+    # Exudyn's full-wagon orbit alone takes ~200 s: the default report's, not the quick one's (nor the tests')
+    tested_full_orbit_speeds_kmh=(),
 )
 
 

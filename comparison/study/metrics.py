@@ -564,7 +564,7 @@ class CriteriaDifference:
     Attributes
     ----------
     sperling_rel : float
-        ``max |Wz_a - Wz_b| / |Wz_b|`` over the floor points [-].
+        ``max |Wz_a - Wz_b| / max(|Wz_b|, SPERLING_JUST_NOTICEABLE)`` over the floor points [-].
     unloading : float
         ``max |(ΔQ/Q0)_a - (ΔQ/Q0)_b|`` over the wheels [-].
     """
