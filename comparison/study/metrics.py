@@ -553,7 +553,7 @@ def _add_criteria(add, speed: float, source: str, a: RideCriteria | None, b: Rid
 #: taken relative to the baseline's Wz, or to this where that is smaller: relative accuracy of an imperceptible
 #: index measures round-off, not the ride. Measured: on antiphase rails the full wagon's car body barely moves
 #: vertically (Wz 0.03 at 100 km/h, floor accelerations ~1e-7 m/s^2 beside wheelset accelerations of m/s^2) and the
-#: engines' orbit harmonics give Wz 4.9e-6 apart relative to it, 1.9e-7 absolute.
+#: engines' orbit harmonics give Wz 4.9e-6 apart relative to it, 1.4e-7 absolute.
 SPERLING_JUST_NOTICEABLE = 1.0
 
 
