@@ -32,10 +32,7 @@ def loop_jacobian(sy, y, t0, h, speed, n_calls):
     m = y.shape[0]
     n = m // 2
     J = np.empty((m, m))
-    P = np.empty(n)
-    mq = np.empty(n)
-    dPq = np.empty((n, n))
-    dPv = np.empty((n, n))
+    P, dPq, dPv, mq = full_kernels.jacobian_scratch(n)
     acc = 0.0
     for i in range(n_calls):
         full_kernels._jacobian(sy, t0 + i * h, y, speed, J, P, dPq, dPv, mq)
@@ -49,10 +46,7 @@ def loop_stage(sy, y, Y, t0, h, speed, n_calls):
     m = y.shape[0]
     n = m // 2
     J = np.empty((m, m))
-    P = np.empty(n)
-    mq = np.empty(n)
-    dPq = np.empty((n, n))
-    dPv = np.empty((n, n))
+    P, dPq, dPv, mq = full_kernels.jacobian_scratch(n)
     ky = np.empty(m)
     KY = np.empty(Y.shape)
     acc = 0.0

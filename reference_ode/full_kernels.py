@@ -344,10 +344,16 @@ def _jacobian(sy, t, y, speed, out, P, dPq, dPv, mq):
 
 
 @numba.njit(cache=True)
+def jacobian_scratch(n):
+    """Work arrays of :func:`_jacobian` for ``n`` DOF: ``(P, dPq, dPv, mq)``, shapes (n,), (n, n), (n, n), (n,)."""
+    return np.empty(n), np.empty((n, n)), np.empty((n, n)), np.empty(n)
+
+
+@numba.njit(cache=True)
 def jacobian(sy, t, y, speed, out):
     """Exact ``df/dy`` into ``out``, shape (2n, 2n)."""
-    n = sy.minv.shape[0]
-    _jacobian(sy, t, y, speed, out, np.empty(n), np.empty((n, n)), np.empty((n, n)), np.empty(n))
+    P, dPq, dPv, mq = jacobian_scratch(sy.minv.shape[0])
+    _jacobian(sy, t, y, speed, out, P, dPq, dPv, mq)
 
 
 @numba.njit(cache=True)
@@ -475,10 +481,7 @@ def flow_tangent_rk4(sy, y0, Q0, t0, h, n_steps, last_dt, speed):
     y = y0.copy()
     Y = Q0.copy()
     J = np.empty((m, m))
-    P = np.empty(n)
-    mq = np.empty(n)
-    dPq = np.empty((n, n))
-    dPv = np.empty((n, n))
+    P, dPq, dPv, mq = jacobian_scratch(n)
     ty = np.empty(m)
     TY = np.empty((m, p))
     k1 = np.empty(m)
