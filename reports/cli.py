@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 import importlib
+import os
 import sys
 import time
 
@@ -35,7 +36,7 @@ from reports.cli_common import (
     solver_from_args,
     solver_parent,
 )
-from reports.outputs import output_file
+from reports.outputs import output_file, tool_version
 from wagon.files import atomic_open_text
 from wagon.model import ComputationError, contact_names, m_s_to_kmh, state_names
 from wagon.parameters import preset_names
@@ -142,6 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Exudyn vs reference-ODE validation study of a freight wagon's nonlinear vertical vibration "
         "(Yang, Wang & Zhao, ERA 30(12), 2022). SI units inside; km/h and mm at the edges.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {tool_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     params_p = preset_parent()
     both = [params_p, model_parent()]
@@ -190,18 +192,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit status when stdout's reader closed the pipe: 128 + SIGPIPE, what the shell reports for a process
+#: that SIGPIPE ended (``yes | head`` gives it too).
+EXIT_BROKEN_PIPE = 141
+
+
 def main(argv: list[str] | None = None) -> int:
     interrupt_on_sigterm()  # SIGTERM stops a run as Ctrl-C does: workers stopped, finished results kept
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # here, not at exit: a closed pipe is then caught below
+        return code
     except UsageError as exc:
         print(f"wagon-study {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except ComputationError as exc:
         print(f"wagon-study {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    except BrokenPipeError:
+        # the reader of stdout went away (``| head``): stop quietly, as a process killed by SIGPIPE does;
+        # stdout goes to the null device so the interpreter's final flush cannot raise again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":

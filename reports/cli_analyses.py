@@ -467,6 +467,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         )
     out_dir = prepare_output_dir(args.out, "sweep", force=args.force)  # checked, locked, marked as a sweep's
     out = out_dir.path
+    store = out_dir.open_store()
     try:
         # every speed (every chain's first at least) starts from static equilibrium: fail once, with one
         # line, rather than store the same failure at every speed
@@ -474,7 +475,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except ComputationError:
         out_dir.release()
         raise
-    store = ResultStore(out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CorruptEntryWarning)
         with executor_choice.open() as ex:

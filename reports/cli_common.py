@@ -19,10 +19,9 @@ import numpy as np
 
 from comparison.pipeline.executor import EXECUTORS, Executor, check_scheduler_address, dask_available, open_executor
 from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES, check_engine_options, engine_names, engine_spec
-from wagon.layout import layout
 from wagon.model import MODEL_KINDS, SolverSettings, dof_names, kmh_to_m_s
 from wagon.parameters import ParameterError, WagonParameters, resolve_parameters
-from wagon.track import wagon_track
+from wagon.track import checked_track
 
 #: Speeds the study accepts [km/h]. The cost of every analysis grows as the forcing period
 #: T = d / V (its steps per period at the fixed 1e-4 s step): at 1 km/h, T = 38.9 s for the paper's
@@ -218,23 +217,23 @@ def model_parameters_from_args(args: argparse.Namespace, model_kind: str, period
     of track, so a command that only integrates (simulate, ride) passes ``periodic=""``.
     """
     params = parameters_from_args(args)
-    if periodic:
-        require_periodic_track(params, model_kind, periodic)
+    check_model_track(params, model_kind, periodic)
     return params
 
 
-def require_periodic_track(params: WagonParameters, model_kind: str, what: str) -> None:
-    """``UsageError`` naming ``track.kind`` when the track of ``params`` under ``model_kind`` has no period.
+def check_model_track(params: WagonParameters, model_kind: str, periodic: str = "") -> None:
+    """``UsageError`` when ``model_kind`` cannot run on the track of ``params`` (:func:`wagon.track.checked_track`),
+    or, where ``periodic`` names a periodic analysis, when the track has no period (naming ``track.kind``).
 
     The track decides (``wagon.track.Track.period``), as the analyses do (``wagon.track.require_period``).
     """
     try:
-        track = wagon_track(params, layout(params, model_kind))
+        track = checked_track(params, model_kind)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    if track.period(1.0) is None:
+    if periodic and track.period(1.0) is None:
         raise UsageError(
-            f"track.kind: {what} needs a periodic forcing and the {track.kind} track has none (simulate and ride "
+            f"track.kind: {periodic} needs a periodic forcing and the {track.kind} track has none (simulate and ride "
             f"run on it), got {params.track.kind!r}"
         )
 

@@ -20,7 +20,7 @@ import warnings
 import numpy as np
 
 from comparison.pipeline.registry import trajectory_solver
-from comparison.pipeline.store import RESULTS_DIR, CorruptEntryWarning, ResultStore
+from comparison.pipeline.store import RESULTS_DIR, CorruptEntryWarning
 from comparison.pipeline.sweep import run_tasks
 from comparison.study.regime_map import (
     CHAOTIC,
@@ -203,11 +203,11 @@ def _cmd_regime_map(args: argparse.Namespace) -> int:
         solver=solver, bifurcation_solver=bifurcation_solver,
     )  # fmt: skip
     out_dir = prepare_output_dir(args.out, "regime-map", force=args.force)  # checked, locked, marked
+    store = out_dir.open_store()
     # every cell starts from static equilibrium: a wagon without one fails once, with one line
     for cell in plan.cells[:: len(plan.speeds_m_s)]:
         cell.bifurcation.build_model().static_equilibrium().checked()
     out = out_dir.path
-    store = ResultStore(out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CorruptEntryWarning)
         with executor_choice.open() as ex:

@@ -15,7 +15,6 @@ import dataclasses
 import sys
 import time
 import warnings
-from pathlib import Path
 
 from comparison.pipeline.store import CorruptEntryWarning, ResultStore
 from comparison.pipeline.sweep import default_workers
@@ -26,8 +25,9 @@ from reports.cli_common import (
     ExecutorChoice,
     UsageError,
     add_executor_arguments,
+    check_model_track,
     executor_from_args,
-    model_parameters_from_args,
+    parameters_from_args,
     parse_speed_range,
 )
 from reports.outputs import add_force_argument, prepare_output_dir
@@ -37,9 +37,8 @@ DEFAULT_REPORT_DIR = "wagon-report"
 STORE_DIR = "store"
 
 
-def _run(config: StudyConfig, out: Path, executor: ExecutorChoice, progress: bool):
+def _run(config: StudyConfig, store: ResultStore, executor: ExecutorChoice, progress: bool):
     plan = plan_study(config)
-    store = ResultStore(out / STORE_DIR)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CorruptEntryWarning)
         with executor.open() as ex:
@@ -56,7 +55,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     with prepare_output_dir(args.out, "report", force=args.force) as out_dir:
         out = out_dir.path
         start = time.perf_counter()
-        plan, store, report = _run(config, out, executor, not args.no_progress)
+        plan, store, report = _run(config, out_dir.open_store(STORE_DIR), executor, not args.no_progress)
         from reports.html import render_report  # local: matplotlib only when rendering
 
         # the figures are drawn on this machine, by as many processes as the local pool would have
@@ -81,7 +80,9 @@ def compare_config(args: argparse.Namespace) -> StudyConfig:
             raise UsageError(f"models: expected quarter and/or half, got {m!r}")
     if not models:
         raise UsageError("models: expected at least one of quarter, half")
-    params = model_parameters_from_args(args, models[0], periodic="the study (orbits, Floquet multipliers)")
+    params = parameters_from_args(args)
+    for m in models:  # every model, before any task: a track one of them cannot run on is bad input
+        check_model_track(params, m, periodic="the study (orbits, Floquet multipliers)")
     speeds = tuple(float(v) for v in parse_speed_range(args.speeds))
     if len(set(speeds)) != len(speeds):
         raise UsageError(f"speeds: expected distinct speeds, got {args.speeds!r}")
@@ -102,7 +103,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     executor = executor_from_args(args)
     with prepare_output_dir(args.out, "compare", force=args.force) as out_dir:
         out = out_dir.path
-        plan, store, report = _run(config, out, executor, not args.no_progress)
+        plan, store, report = _run(config, out_dir.open_store(STORE_DIR), executor, not args.no_progress)
         from reports.html import METRICS_CSV, write_metrics_csv
 
         metrics = compute_metrics(plan, store)

@@ -15,9 +15,10 @@ import numpy as np
 
 from reports.cli_common import MAX_OUTPUT_ROWS, UsageError, check_positive, parameters_from_args, preset_parent
 from reports.outputs import output_file
+from wagon.layout import layout
 from wagon.parameters import WagonParameters
 from wagon.random_track import generate_profile, write_profile_csv, write_rails_csv
-from wagon.track import RANDOM_PROFILE_DX_M, RANDOM_PROFILE_LENGTH_M, irregularity
+from wagon.track import RANDOM_PROFILE_DX_M, RANDOM_PROFILE_LENGTH_M, wagon_track
 from wagon.units import MM_PER_M
 
 #: The defaults are the stored profile the engines read (wagon.track): 10 km (6 min of travel at 100 km/h), every
@@ -26,10 +27,11 @@ DEFAULT_LENGTH_M = RANDOM_PROFILE_LENGTH_M
 DEFAULT_DX_M = RANDOM_PROFILE_DX_M
 
 
-def _cosine_rails(params: WagonParameters, x_m: np.ndarray) -> np.ndarray:
-    """The cosine irregularity at ``x_m``: wagon.track.irregularity at t = x for V = 1 m/s and no offset."""
-    a, d = params.track.irregularity_depth_m, params.track.irregularity_wavelength_m
-    return np.array([irregularity(float(x), 1.0, 0.0, a, d) for x in x_m])
+def _cosine_rails(params: WagonParameters, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The left and right cosine rails at ``x_m`` [m]: the rails the engines read (wagon.track.wagon_track under
+    the full wagon's contacts, which read each rail; a planar model reads their centre line)."""
+    track = wagon_track(params, layout(params, "full"))
+    return track.eta(x_m, "left"), track.eta(x_m, "right")
 
 
 def _cmd_track(args: argparse.Namespace) -> int:
@@ -38,7 +40,10 @@ def _cmd_track(args: argparse.Namespace) -> int:
     dx = check_positive(args.dx, "dx", "m")
     n_points = length / dx + 1.0  # inf for a denormal step
     if not n_points <= MAX_OUTPUT_ROWS:
-        raise UsageError(f"dx: expected at most {MAX_OUTPUT_ROWS} points (length / dx + 1), got {n_points:.3g}")
+        raise UsageError(
+            f"length, dx: expected at most {MAX_OUTPUT_ROWS} points (length / dx + 1), got {n_points:.3g} "
+            f"(length {length:g} m, dx {dx:g} m)"
+        )
     out = output_file(args.out)
     track = params.track
     if track.kind == "random":
@@ -56,8 +61,8 @@ def _cmd_track(args: argparse.Namespace) -> int:
         )
         return 0
     x = np.arange(math.ceil(length / dx - 1e-9) + 1) * dx
-    eta = _cosine_rails(params, x)
-    write_rails_csv(out, x, eta, eta)
+    left, right = _cosine_rails(params, x)
+    write_rails_csv(out, x, left, right)
     print(
         f"cosine track, depth {track.irregularity_depth_m * MM_PER_M:g} mm, "
         f"wavelength {track.irregularity_wavelength_m:g} m: {x.size} points every {dx:g} m to {x[-1]:g} m -> {out}"

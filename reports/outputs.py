@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from comparison.pipeline.store import RESULTS_DIR, ResultStore
 from reports.cli_common import UsageError
 from wagon.files import (
     LOCK_NAME,
@@ -139,6 +140,22 @@ class OutputDir:
         self.lock.release()
         return path
 
+    def open_store(self, subfolder: str = "") -> ResultStore:
+        """The result store at ``subfolder`` of this folder, checked before any computation.
+
+        Raises
+        ------
+        UsageError
+            ``out: ...``: the store's folder or its results folder exists and is not a folder (a file,
+            a link); the lock is released.
+        """
+        root = self.path / subfolder if subfolder else self.path
+        for folder in (root, root / RESULTS_DIR):
+            if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+                self.release()
+                raise UsageError(f"out: {str(folder)!r} exists and is not a folder (the result store's); remove it")
+        return ResultStore(root)
+
     def release(self) -> None:
         """Release the lock without completing the manifest (a run that stopped early)."""
         self.lock.release()
@@ -196,5 +213,9 @@ def prepare_output_dir(path: str | os.PathLike[str], kind: OutputKind, force: bo
             lock.release()
             raise UsageError(f"out: {refusal}")
     previous = manifest.files if manifest is not None and manifest.kind == kind else ()
-    atomic_write_text(folder / MANIFEST_NAME, Manifest(kind, tool_version(), previous, False).to_json())
+    try:
+        atomic_write_text(folder / MANIFEST_NAME, Manifest(kind, tool_version(), previous, False).to_json())
+    except OutputPathError as exc:  # a link or a device planted as the manifest
+        lock.release()
+        raise UsageError(f"out: {exc}") from None
     return OutputDir(folder, kind, lock)

@@ -18,9 +18,11 @@ line without the field name; the command line adds it).
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import os
 import secrets
+import stat
 import weakref
 from collections.abc import Iterator
 from pathlib import Path
@@ -43,6 +45,24 @@ def _temp_path(path: Path) -> Path:
     return path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
 
 
+def _refuse_foreign(path: Path) -> None:
+    """Refuse a ``path`` that exists and is not a regular file of its own (a link, device, FIFO, socket).
+
+    Replacing such an entry would destroy what it is (as root, a device node for the whole machine),
+    and writing through a link would reach a file outside the output folder; neither is ours to touch.
+    """
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise OutputPathError(f"{str(path)!r} cannot be examined ({exc.strerror})") from None
+    if stat.S_ISLNK(mode):
+        raise OutputPathError(f"{str(path)!r} is a symbolic link; give the path of a regular file")
+    if not stat.S_ISREG(mode):
+        raise OutputPathError(f"{str(path)!r} exists and is not a regular file (a device, FIFO or socket)")
+
+
 def fsync_dir(folder: str | os.PathLike[str]) -> None:
     """Flush a folder's entries to disk, which makes a rename in it durable (a no-op where unsupported)."""
     try:
@@ -59,7 +79,8 @@ def fsync_dir(folder: str | os.PathLike[str]) -> None:
 
 @contextlib.contextmanager
 def atomic_open(
-    path: str | os.PathLike[str], mode: str = "w", *, encoding: str | None = "utf-8", newline: str | None = None
+    path: str | os.PathLike[str], mode: str = "w", *, encoding: str | None = "utf-8", newline: str | None = None,
+    replace_special: bool = False,
 ) -> Iterator[IO]:
     """Open ``path`` for writing such that it is replaced only when the ``with`` block completes.
 
@@ -71,6 +92,10 @@ def atomic_open(
         Text or binary.
     encoding, newline
         As for :func:`open` (text mode only; pass ``newline=""`` for :mod:`csv` writers).
+    replace_special
+        Replace the target even when it is a link, device, FIFO or socket. Only for a folder that is
+        wholly this program's (the result store's entries); a user's output path is refused instead
+        (:class:`OutputPathError`), since replacing what it is would destroy it.
 
     Yields
     ------
@@ -93,6 +118,9 @@ def atomic_open(
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
+        if not replace_special:
+            # checked again here, not only before computing: the entry may have been replaced since
+            _refuse_foreign(path)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -107,9 +135,9 @@ def atomic_open_text(
     return atomic_open(path, "w", encoding="utf-8", newline=newline)
 
 
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically; returns the path."""
-    with atomic_open(path, "w", encoding="utf-8") as fh:
+def atomic_write_text(path: str | os.PathLike[str], text: str, *, replace_special: bool = False) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_open`); returns the path."""
+    with atomic_open(path, "w", encoding="utf-8", replace_special=replace_special) as fh:
         fh.write(text)
     return Path(path)
 
@@ -147,21 +175,68 @@ def check_writable_folder(folder: str | os.PathLike[str]) -> Path:
 
 
 def check_output_file(path: str | os.PathLike[str]) -> Path:
-    """``path`` can be written as a file: not a folder, in a writable folder; returns it as a Path."""
+    """``path`` can be written as a file; returns it as a Path.
+
+    It is not ``-``, a folder, a link, a device, FIFO or socket (replacing one would destroy it), its
+    name fits the file system, its folder is writable and, in a sticky folder, it is not another user's.
+    """
     path = Path(path)
-    if path.is_dir():
+    if str(path) == "-":
+        raise OutputPathError("'-' (standard output) is not supported; give a file name")
+    _check_name(path)  # first: a name the file system refuses fails every other look at the path
+    if path.is_dir() and not path.is_symlink():
         raise OutputPathError(f"{str(path)!r} is a folder, expected a file name")
+    _refuse_foreign(path)
     check_writable_folder(path.parent)
+    _check_replaceable(path)
     return path
 
 
 def check_output_folder(path: str | os.PathLike[str]) -> Path:
     """``path`` is a writable folder, or does not exist yet in a writable folder; returns it as a Path."""
     path = Path(path)
+    if path.is_symlink() and not path.exists():
+        raise OutputPathError(f"{str(path)!r} is a symbolic link to nothing")
     if path.exists() and not path.is_dir():
         raise OutputPathError(f"{str(path)!r} exists and is not a folder")
+    if not path.exists():
+        _check_name(path)
     check_writable_folder(path if path.exists() else path.parent)
     return path
+
+
+def _check_name(path: Path) -> None:
+    """The file system accepts ``path``'s name and length (asked of the folder, not assumed)."""
+    try:
+        name_max = os.pathconf(path.parent if str(path.parent) else ".", "PC_NAME_MAX")
+        path_max = os.pathconf(path.parent if str(path.parent) else ".", "PC_PATH_MAX")
+    except (OSError, ValueError):
+        return
+    # the temporary sibling's name (a dot, ".<pid>.<8 hex>.tmp") must fit as well as the target's
+    longest = len(os.fsencode(_temp_path(path).name))
+    if longest > name_max:
+        raise OutputPathError(
+            f"file name {path.name[:40]!r}... is too long ({len(os.fsencode(path.name))} bytes; "
+            f"the file system allows {name_max} with the temporary name's {longest - len(os.fsencode(path.name))} more)"
+        )
+    length = len(os.fsencode(os.path.abspath(path)))
+    if length >= path_max:
+        raise OutputPathError(f"path is too long ({length} bytes; at most {path_max - 1})")
+
+
+def _check_replaceable(path: Path) -> None:
+    """An existing ``path`` can be replaced by this user (a sticky folder protects other users' files)."""
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return
+    folder = os.stat(path.parent if str(path.parent) else ".")
+    sticky = bool(folder.st_mode & stat.S_ISVTX)
+    uid = os.geteuid()
+    if sticky and uid != 0 and uid not in (st.st_uid, folder.st_uid):
+        raise OutputPathError(
+            f"{str(path)!r} belongs to another user in a sticky folder (uid {st.st_uid}); it cannot be replaced"
+        )
 
 
 class FolderLock:
@@ -175,11 +250,24 @@ class FolderLock:
     ------
     FolderInUseError
         Another process (or another lock in this one) holds the folder.
+    OutputPathError
+        The lock file cannot be ours: a symbolic link, not a regular file, or not openable by this user.
     """
 
     def __init__(self, folder: str | os.PathLike[str]) -> None:
         self.folder = Path(folder)
-        fd = os.open(self.folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
+        path = self.folder / LOCK_NAME
+        try:
+            # O_NOFOLLOW: a link planted as the lock file would make us truncate its target (as root,
+            # any file); O_NONBLOCK: a FIFO planted there would block the open
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC, 0o666)
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise OutputPathError(f"lock file {str(path)!r} is a symbolic link; remove it") from None
+            raise OutputPathError(f"lock file {str(path)!r} cannot be opened ({exc.strerror})") from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise OutputPathError(f"lock file {str(path)!r} is not a regular file; remove it")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

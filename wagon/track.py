@@ -337,6 +337,37 @@ def wagon_track(params: WagonParameters, model_layout: Layout) -> CosineTrack | 
     return CosineTrack(left, right, offsets, rails)
 
 
+def checked_track(params: WagonParameters, model_kind: str) -> CosineTrack | RandomTrack:
+    """The track :func:`wagon_track` gives ``model_kind``'s wheels, checked before any computation.
+
+    The one compatibility check of a wagon, its model kind and its track (the command line and any
+    caller that builds tasks ask it first): a planar model reads one rail, the centre line, so unequal
+    rails need a model with left and right contacts; a random band must fit the engines' stored
+    profile (its length and step). ``ValueError`` names the fields and what is expected.
+    """
+    model_layout = layout(params, model_kind)
+    tr = params.track
+    try:
+        track = wagon_track(params, model_layout)
+    except ValueError as exc:
+        if tr.kind != "random":
+            raise
+        raise ValueError(
+            f"track.band_min_wavelength_m, track.band_max_wavelength_m: the band [{tr.band_min_wavelength_m:g}, "
+            f"{tr.band_max_wavelength_m:g}] m does not fit the profile every engine reads "
+            f"({RANDOM_PROFILE_LENGTH_M:g} m every {RANDOM_PROFILE_DX_M:g} m: wavelengths from "
+            f"{2 * RANDOM_PROFILE_DX_M:g} m up to the length): {exc}"
+        ) from None
+    if isinstance(track, CosineTrack) and "vertical" in track.wheel_rails and not track.rails_identical:
+        raise ValueError(
+            f"model: the {model_kind} model reads one rail (the centre line) and this track's rails differ "
+            f"(track.right_rail_shift_m = {tr.right_rail_shift_m:g}, right rail depth "
+            f"{params.right_rail_depth_m:g} m against {tr.irregularity_depth_m:g} m); use a model with left and "
+            "right contacts (full)"
+        )
+    return track
+
+
 # -- the scalar facts of the wagon's cosine track (for callers holding parameters, not a model) -----------
 
 

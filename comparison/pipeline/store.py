@@ -366,4 +366,5 @@ class ResultStore:
         self.results_dir.mkdir(parents=True, exist_ok=True)
         if path.is_dir() and not path.is_symlink():
             path.rename(path.with_name(f".{path.name}.displaced-{uuid.uuid4().hex[:12]}"))
-        return atomic_write_text(path, text)
+        # the store's folder is ours: whatever took an entry's place (a FIFO, a link) is replaced, not followed
+        return atomic_write_text(path, text, replace_special=True)
