@@ -232,6 +232,10 @@ class AnalysisResult:
 
     #: Stored under ``"type"`` in ``to_dict()`` and checked by ``from_dict()``.
     result_type: ClassVar[str] = ""
+    #: field -> its dimensions, as the docstring states them (``("n_s", "2n_dof")``): ``from_dict`` checks each
+    #: non-empty array's rank, and that a dimension named in several fields has one size (``"2x"`` is twice
+    #: ``"x"``). An entry of the wrong shape would otherwise pass and fail far away, in whatever indexes it.
+    array_shapes: ClassVar[dict[str, tuple[str, ...]]] = {}
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -270,6 +274,7 @@ class AnalysisResult:
                 kwargs[f.name] = _decode(hints[f.name], data[f.name])
             except ResultFormatError as exc:
                 raise ResultFormatError(exc.reason, f"{f.name}.{exc.field}" if exc.field else f.name) from None
+        _check_shapes(cls, kwargs)
         try:
             return cls(**kwargs)
         except (TypeError, ValueError) as exc:  # a __post_init__ check of the class
@@ -284,6 +289,30 @@ class AnalysisResult:
         )
 
     __hash__ = None  # type: ignore[assignment]  # arrays inside: not hashable
+
+
+def _check_shapes(cls: type[AnalysisResult], values: dict[str, Any]) -> None:
+    """Raise :class:`ResultFormatError` where an array of ``values`` contradicts ``cls.array_shapes``.
+
+    Empty arrays are not checked: a failed run stores its arrays empty, whatever their rank.
+    """
+    sizes: dict[str, tuple[int, str]] = {}  # dimension -> (size, the field that fixed it)
+    for name, dims in cls.array_shapes.items():
+        a = values.get(name)
+        if not isinstance(a, np.ndarray) or a.size == 0:
+            continue
+        if a.ndim != len(dims):
+            raise ResultFormatError(f"expected {len(dims)} dimensions ({', '.join(dims)}), got shape {list(a.shape)}",
+                                    name)
+        for dim, n in zip(dims, a.shape, strict=True):
+            factor, base = (2, dim[1:]) if dim.startswith("2") else (1, dim)
+            if n % factor:
+                raise ResultFormatError(f"dimension {dim}: expected an even size, got {n}", name)
+            known = sizes.setdefault(base, (n // factor, name))
+            if known[0] != n // factor:
+                raise ResultFormatError(
+                    f"dimension {dim}: size {n} disagrees with {known[1]}'s ({known[0] * factor})", name
+                )
 
 
 #: ``result_type`` -> class, for every imported subclass of :class:`AnalysisResult` (filled by ``_register``).
@@ -351,6 +380,11 @@ class OrbitResult(AnalysisResult):
     """
 
     result_type: ClassVar[str] = "orbit"
+    array_shapes: ClassVar[dict[str, tuple[str, ...]]] = {
+        "poincare_state": ("2n_dof",),
+        "monodromy": ("2n_dof", "2n_dof"),
+        "multipliers": ("2n_dof",),
+    }
 
     speed: float
     period_n: int
@@ -498,6 +532,11 @@ class LyapunovResult(AnalysisResult):
     """
 
     result_type: ClassVar[str] = "lyapunov"
+    array_shapes: ClassVar[dict[str, tuple[str, ...]]] = {
+        "spectrum_per_s": ("k",),
+        "running_time_s": ("m",),
+        "running_per_s": ("m",),
+    }
 
     speed: float
     method: str
@@ -569,6 +608,16 @@ class BruteForceResult(AnalysisResult):
     """
 
     result_type: ClassVar[str] = "brute_force"
+    array_shapes: ClassVar[dict[str, tuple[str, ...]]] = {
+        "samples": ("n_s", "2n_dof"),
+        "sample_times_s": ("n_s",),
+        "q_static": ("n_dof",),
+        "period_max_rel_static": ("n_s", "n_dof"),
+        "period_min_rel_static": ("n_s", "n_dof"),
+        "max_rel_static": ("n_dof",),
+        "end_state": ("2n_dof",),
+        "contact_loss_fraction": ("n_wheels",),
+    }
 
     speed: float
     period_s: float
@@ -690,6 +739,17 @@ class SignalsResult(AnalysisResult):
     """
 
     result_type: ClassVar[str] = "signals"
+    array_shapes: ClassVar[dict[str, tuple[str, ...]]] = {
+        "t": ("n",),
+        "y": ("n", "2n_dof"),
+        "q_static": ("n_dof",),
+        "contact_forces": ("n", "n_wheels"),
+        "poincare_times_s": ("n_p",),
+        "poincare_states": ("n_p", "2n_dof"),
+        "frequencies_hz": ("n_f",),
+        "amplitude": ("n_f", "n_dof"),
+        "contact_loss_fraction": ("n_wheels",),
+    }
 
     speed: float
     period_s: float
