@@ -38,6 +38,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -51,6 +52,7 @@ from tqdm import tqdm
 from comparison.dynamics.orbits import BifurcationBracket, bracket_bifurcations
 from comparison.dynamics.results import OrbitResult
 from comparison.pipeline.executor import Executor, ExecutorLost, LocalPoolExecutor, SerialExecutor, default_workers
+from comparison.pipeline.progress import CostEstimator, Progress, format_eta
 from comparison.pipeline.runners import (
     LOCATE_SPEED_TOL_M_S,
     BifurcationSettings,
@@ -260,7 +262,9 @@ def run_tasks(
         Worker processes of the default local pool (default ``os.cpu_count()``); 1 runs in this
         process. Not with ``executor``.
     progress
-        Show a tqdm bar (on stderr) over the tasks to compute.
+        Show a bar on stderr, when it is a terminal: the work done weighted by each task's expected
+        cost (:mod:`comparison.pipeline.progress`, learned from the store's timings and the tasks as
+        they finish), the ETA and what runs now.
     retry_errors
         Recompute stored entries whose outcome is ``error``.
     executor
@@ -285,6 +289,7 @@ def run_tasks(
     todo: dict[str, Task] = {}
     n_corrupt = 0
     n_reused_failed = 0
+    estimator = CostEstimator()
     for task in ordered:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", CorruptEntryWarning)
@@ -297,17 +302,21 @@ def run_tasks(
             todo[task.key] = task
         elif not entry.ok:
             n_reused_failed += 1
+        if entry is not None and entry.ok:
+            estimator.observe(task, entry.wall_s)  # a reused task's timing calibrates the rest
     n_reused = len(ordered) - len(todo)
     reports: list[TaskReport] = []
     interrupted = False
-    bar = tqdm(total=len(todo), desc=desc, unit="task", disable=not progress or not todo, dynamic_ncols=True)
+    # a bar only on a terminal: redirected to a file, its redraws would fill the log
+    show = progress and bool(todo) and sys.stderr.isatty()
+    bar = tqdm(total=BAR_STEPS, desc=desc, disable=not show, dynamic_ncols=True, bar_format=BAR_FORMAT)
     active = executor
     try:
         if todo:
             if active is None:
                 single = n_workers == 1 or len(todo) == 1
                 active = SerialExecutor() if single else LocalPoolExecutor(min(n_workers, len(todo)))
-            _run(todo, store, active, bar, reports)
+            _run(todo, store, active, _Bar(bar, Progress(todo.values(), estimator, time.monotonic())), reports)
             if executor is None:
                 active.close()  # ours; the caller closes its own
     except KeyboardInterrupt:
@@ -344,11 +353,35 @@ def _ready(todo: dict[str, Task], done: set[str], running: set[str]) -> list[Tas
     return [t for key, t in todo.items() if key not in done and key not in running and not waits(t)]
 
 
-def _record(report: TaskReport, bar: tqdm, reports: list[TaskReport]) -> None:
+#: The bar's resolution (it shows a fraction of the expected work, not a count of tasks).
+BAR_STEPS = 1000
+BAR_FORMAT = "{desc}: {percentage:3.0f}%|{bar}| {postfix}"
+#: Seconds between redraws while no task finishes (running tasks advance the work done).
+REFRESH_S = 1.0
+
+
+@dataclass
+class _Bar:
+    """The tqdm bar of a run and the cost-weighted :class:`~comparison.pipeline.progress.Progress` it shows."""
+
+    bar: tqdm
+    progress: Progress
+
+    def draw(self) -> None:
+        if self.bar.disable:
+            return
+        snap = self.progress.snapshot(time.monotonic())
+        self.bar.n = round(snap.fraction * BAR_STEPS)
+        now = f", now: {snap.running[0]}" + (f" (+{len(snap.running) - 1})" if len(snap.running) > 1 else "") \
+            if snap.running else ""
+        self.bar.set_postfix_str(f"{snap.n_done}/{snap.n_total} tasks, {format_eta(snap.eta_s)}{now}", refresh=False)
+        self.bar.refresh()
+
+
+def _record(report: TaskReport, bar: _Bar, reports: list[TaskReport]) -> None:
     reports.append(report)
-    bar.update(1)
     if report.outcome != "ok":
-        bar.write(f"{report.outcome}: {report.label}: {report.message}")
+        bar.bar.write(f"{report.outcome}: {report.label}: {report.message}", file=sys.stderr)
 
 
 def _checked(entry: object, task: Task) -> StoredEntry:
@@ -369,10 +402,11 @@ def _checked(entry: object, task: Task) -> StoredEntry:
     return entry
 
 
-def _run(todo: dict[str, Task], store: ResultStore, executor: Executor, bar: tqdm, reports: list[TaskReport]) -> None:
+def _run(todo: dict[str, Task], store: ResultStore, executor: Executor, bar: _Bar, reports: list[TaskReport]) -> None:
     """Submit each task once its predecessor is stored; store each entry as it arrives."""
     done: set[str] = set()
     running: dict[cf.Future, Task] = {}
+    started: set[str] = set()
     while len(done) < len(todo):
         for task in _ready(todo, done, {t.key for t in running.values()}):
             if executor.capacity is not None and len(running) >= executor.capacity:
@@ -380,7 +414,13 @@ def _run(todo: dict[str, Task], store: ResultStore, executor: Executor, bar: tqd
             running[executor.submit(compute_entry, task, stored_seed(task, store))] = task
         if not running:
             raise RuntimeError("sweep: seed_from links form a cycle")
-        finished, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+        finished, _ = cf.wait(running, timeout=REFRESH_S, return_when=cf.FIRST_COMPLETED)
+        now = time.monotonic()
+        for future, task in running.items():
+            # a pool queues what it cannot start yet: a task counts as running once its future says so
+            if task.key not in started and (future.running() or future.done()):
+                started.add(task.key)
+                bar.progress.start(task, now)
         for future in finished:
             task = running.pop(future)
             try:
@@ -395,7 +435,10 @@ def _run(todo: dict[str, Task], store: ResultStore, executor: Executor, bar: tqd
                 entry = _error_entry(task, message)
             store.put(entry)
             done.add(task.key)
+            # an error says nothing about what the task costs when it runs: it is not learned from
+            bar.progress.finish(task, now, entry.wall_s if entry.outcome != "error" else None)
             _record(TaskReport.of(entry), bar, reports)
+        bar.draw()
 
 
 # -- speed sweeps -----------------------------------------------------------------------------------

@@ -13,13 +13,14 @@ from dataclasses import dataclass
 
 from comparison.dynamics.results import SignalsResult
 from comparison.pipeline.executor import Executor
-from comparison.pipeline.registry import engine_spec, trajectory_solver
+from comparison.pipeline.progress import cost_order
+from comparison.pipeline.registry import trajectory_solver
 from comparison.pipeline.store import ResultStore, StoredEntry
 from comparison.pipeline.sweep import SweepReport, run_tasks
 from comparison.pipeline.tasks import Task, speed_chain, unique_tasks
 from comparison.study.config import REF_EXACT, Case, StudyConfig, Variant
 from comparison.study.regime_map import RegimeMapPlan, RegimeMapSpec, plan_regime_map
-from wagon.model import SolverSettings, dof_names, kmh_to_m_s, m_s_to_kmh
+from wagon.model import SolverSettings, kmh_to_m_s, m_s_to_kmh
 
 #: Role -> analysis (a name of comparison.pipeline.tasks.ANALYSES).
 ROLE_ANALYSIS = {
@@ -207,11 +208,9 @@ def run_study(
 ) -> SweepReport:
     """Compute every task of ``plan`` not yet in ``store`` (a rerun reuses all of them), on ``executor``
     (``None``: the local pool of ``workers``)."""
-    # Expensive chains first: the scheduler starts ready tasks in list order, and the long sequential
-    # Exudyn orbit chains bound the wall time, so they must not wait behind hundreds of cheap tasks.
-    # A model's cost grows with its coordinates (the full wagon's Exudyn orbit is the single longest task).
-    tasks = sorted(plan.tasks(), key=lambda task: -engine_spec(task.engine).relative_cost * len(dof_names(task.model)))
-    return run_tasks(tasks, store, workers=workers, progress=progress, desc="study", executor=executor)
+    # the scheduler starts ready tasks in list order: probes of each cost group, then dearest first
+    return run_tasks(cost_order(plan.tasks()), store, workers=workers, progress=progress, desc="study",
+                     executor=executor)
 
 
 def load(store: ResultStore, planned: PlannedTask | None) -> StoredEntry | None:
