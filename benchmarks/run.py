@@ -26,7 +26,7 @@ from benchmarks.core import (
     write_json,
 )
 from benchmarks.workloads import SCALES, WORKLOADS, Scale
-from reports.cli_common import EXIT_USAGE, UsageError
+from reports.cli_common import EXIT_USAGE, UsageError, check_positive
 from reports.outputs import output_file
 
 DEFAULT_OUT = "benchmarks.json"
@@ -93,7 +93,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"run only these workloads (of {', '.join(map(str, WORKLOADS))})")
     parser.add_argument("--out", default=DEFAULT_OUT, metavar="FILE.json",
                         help=f"where the JSON is written (default {DEFAULT_OUT})")
-    parser.add_argument("--report-timeout", type=float, default=None, metavar="S",
+    parser.add_argument("--report-timeout", default=None, metavar="S",
                         help="stop each 'wagon-study report' run of workload 6 after S seconds and report it as "
                         "not available (default 900)")
     parser.add_argument("--in-process", action="store_true",
@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     scale_name = "smoke" if args.smoke else "full"
     scale = SCALES[scale_name]
     if args.report_timeout is not None:
-        scale = dataclasses.replace(scale, report_timeout_s=float(args.report_timeout))
+        scale = dataclasses.replace(scale, report_timeout_s=check_positive(args.report_timeout, "report-timeout", "s"))
     numbers = args.only or list(WORKLOADS)
     outcomes: list[WorkloadOutcome] = []
     for number in numbers:

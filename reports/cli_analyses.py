@@ -477,7 +477,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CorruptEntryWarning)
-        with executor_choice.open() as ex:
+        with executor_choice.open(len(tasks)) as ex:
             report = run_tasks(tasks, store, workers=executor_choice.pool_workers, executor=ex,
                                progress=not args.no_progress)
             n_rows = write_poincare_csv(out / "poincare.csv", points, store)

@@ -17,7 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from comparison.pipeline.executor import EXECUTORS, Executor, check_scheduler_address, dask_available, open_executor
+from comparison.pipeline.executor import (
+    EXECUTORS,
+    Executor,
+    check_scheduler_address,
+    dask_available,
+    default_workers,
+    open_executor,
+)
 from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES, check_engine_options, engine_names, engine_spec
 from wagon.model import MODEL_KINDS, SolverSettings, dof_names, kmh_to_m_s
 from wagon.parameters import ParameterError, WagonParameters, resolve_parameters
@@ -31,6 +38,10 @@ from wagon.track import checked_track
 MIN_SPEED_KMH = 1.0
 MAX_SPEED_KMH = 500.0
 
+#: Finest speed difference the outputs tell apart [km/h]: two speeds closer than this would be two rows with
+#: one label.
+SPEED_RESOLUTION_KMH = 1.0e-6
+
 #: Most speeds one command accepts: 10 000 speeds are a 0.05 km/h grid over the whole (1, 500] km/h
 #: range and hours of computing even at the quickest settings; checked before the list is built.
 MAX_SPEEDS = 10_000
@@ -43,6 +54,10 @@ MAX_OUTPUT_ROWS = 10_000_000
 #: engine (280-760 ns per step) and hours with Exudyn; 27.8 h of travel, thousands of forcing periods
 #: at every accepted speed.
 MAX_DURATION_S = 1.0e5
+
+#: Most of anything counted on the command line (periods, samples, anchors, workers): 1e6 forcing periods are
+#: 4.5 days of travel at 100 km/h and hours of computing per speed; a larger count is a typo, not a study.
+MAX_COUNT = 1_000_000
 
 EXIT_USAGE = 2
 #: A computation that failed (no static equilibrium, a solver failure): one line, no traceback.
@@ -176,11 +191,15 @@ class ExecutorChoice:
     workers: int | None
     scheduler: str | None
 
-    def open(self) -> AbstractContextManager[Executor | None]:
-        """The executor to pass to ``run_tasks`` (``None`` for the local pool, which sizes itself)."""
+    def open(self, n_tasks: int) -> AbstractContextManager[Executor | None]:
+        """The executor to pass to ``run_tasks`` for ``n_tasks`` tasks (``None`` for the local pool, which sizes
+        itself). A local Dask cluster starts no more workers than there are tasks, as the local pool does."""
         if self.name == "local":
             return nullcontext()
-        return open_executor(self.name, workers=self.workers, scheduler=self.scheduler)
+        workers = self.workers
+        if self.scheduler is None:
+            workers = max(1, min(default_workers() if workers is None else workers, n_tasks))
+        return open_executor(self.name, workers=workers, scheduler=self.scheduler)
 
     @property
     def pool_workers(self) -> int | None:
@@ -283,14 +302,16 @@ def check_positive(value: Any, field: str, unit: str) -> float:
     return v
 
 
-def check_positive_int(value: Any, field: str, *, minimum: int = 1) -> int:
-    """An integer >= ``minimum`` (1: "positive"; 0: "non-negative", e.g. a budget that 0 switches off)."""
-    kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+def check_positive_int(value: Any, field: str, *, minimum: int = 1, maximum: int | None = None) -> int:
+    """An integer in [``minimum``, ``maximum``] (minimum 1: "positive"; 0: "non-negative", e.g. a budget that 0
+    switches off); ``maximum`` defaults to :data:`MAX_COUNT`."""
+    top = MAX_COUNT if maximum is None else maximum
+    kind = ("a positive integer" if minimum == 1 else f"an integer >= {minimum}") + f" (at most {top})"
     try:
         v = int(value)
     except (TypeError, ValueError):
         raise UsageError(f"{field}: expected {kind}, got {value!r}") from None
-    if v < minimum or str(value).strip() not in (str(v), f"+{v}"):
+    if not minimum <= v <= top or str(value).strip() not in (str(v), f"+{v}"):
         raise UsageError(f"{field}: expected {kind}, got {value!r}")
     return v
 
@@ -321,6 +342,12 @@ def parse_speed_range(text: str, field: str = "speeds") -> list[float]:
     if repeated:
         # each would be computed twice and every CSV row written twice
         raise UsageError(f"{field}: expected distinct speeds, got {', '.join(f'{v:g}' for v in repeated)} repeated")
+    ordered = sorted(speeds)
+    for a, b in zip(ordered, ordered[1:], strict=False):
+        if b - a < SPEED_RESOLUTION_KMH:
+            # two rows the outputs would label alike: the same speed to whoever reads them
+            raise UsageError(f"{field}: expected speeds at least {SPEED_RESOLUTION_KMH:g} km/h apart (the outputs' "
+                             f"resolution), got {a!r} and {b!r}")
     return speeds
 
 

@@ -210,7 +210,7 @@ def _cmd_regime_map(args: argparse.Namespace) -> int:
     out = out_dir.path
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CorruptEntryWarning)
-        with executor_choice.open() as ex:
+        with executor_choice.open(len(plan.tasks())) as ex:
             report = run_tasks(plan.tasks(), store, workers=executor_choice.pool_workers, executor=ex,
                                progress=not args.no_progress, desc="regime map")  # fmt: skip
         rmap = collect_regime_map(store, plan)

@@ -41,7 +41,7 @@ def _run(config: StudyConfig, store: ResultStore, executor: ExecutorChoice, prog
     plan = plan_study(config)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CorruptEntryWarning)
-        with executor.open() as ex:
+        with executor.open(len(plan.tasks())) as ex:
             report = run_study(plan, store, workers=executor.pool_workers, executor=ex, progress=progress)
     for w in caught:
         if issubclass(w.category, CorruptEntryWarning):

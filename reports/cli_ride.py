@@ -31,6 +31,7 @@ from comparison.dynamics.criteria import (
 from comparison.pipeline.registry import build_model
 from reports.cli_analyses import criteria_payload
 from reports.cli_common import (
+    MAX_OUTPUT_ROWS,
     UsageError,
     check_positive,
     check_speed_kmh,
@@ -86,6 +87,12 @@ def _check_inputs(args: argparse.Namespace) -> tuple[float, float, float, float]
         raise UsageError(
             f"duration: expected at least the transient plus {MIN_RECORD_S:g} s of record (EN 12299's filter "
             f"settling and one window), got {duration:g} s with a {transient:g} s transient"
+        )
+    n_samples = (duration - transient) * fs
+    if not n_samples <= MAX_OUTPUT_ROWS:  # before allocating: 1e12 Hz asked for 80 TiB
+        raise UsageError(
+            f"fs: expected at most {MAX_OUTPUT_ROWS} samples in the record ((duration - transient) x fs), "
+            f"got {n_samples:.3g} at {args.fs!r} Hz"
         )
     return speed, duration, transient, fs
 

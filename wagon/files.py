@@ -53,8 +53,8 @@ def _refuse_foreign(path: Path) -> None:
     """
     try:
         mode = os.lstat(path).st_mode
-    except FileNotFoundError:
-        return
+    except (FileNotFoundError, NotADirectoryError):
+        return  # nothing there, or no folder to hold it: check_writable_folder says which
     except OSError as exc:
         raise OutputPathError(f"{str(path)!r} cannot be examined ({exc.strerror})") from None
     if stat.S_ISLNK(mode):

@@ -17,6 +17,7 @@ from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
+from wagon.contact import hertz_compression
 from wagon.layout import MODEL_KINDS as MODEL_KINDS  # re-exported: the registered kinds (wagon/layout.py)
 from wagon.layout import Layout, kind_layout
 from wagon.parameters import WagonParameters
@@ -43,6 +44,10 @@ STATIC_PITCH_BOUND_RAD = 0.5
 #: accepted at the engines' residual limit (1e-9 of the largest weight, over at most 10 coordinates) are
 #: off by < 2e-8 (measured: < 4e-13 for every preset, model and engine); a spurious root is off by O(1).
 STATIC_BALANCE_TOL = 1.0e-6
+#: Largest static wheel-rail compression [m]. Hertz's law is a small-strain law: the compression is a small
+#: fraction of the contact patch (a few mm across); the presets' is 0.11-0.12 mm. A rolling radius of 1e-30 m
+#: once gave 1.86 m, accepted.
+STATIC_COMPRESSION_BOUND_M = 5.0e-3
 
 
 class ComputationError(RuntimeError):
@@ -492,6 +497,13 @@ def check_static_equilibrium(eq: StaticEquilibrium, params: WagonParameters, mod
     if not message and not np.all(forces > 0.0):
         lifted = [int(i) + 1 for i in np.flatnonzero(~(forces > 0.0))]
         message = f"wheel(s) {lifted} carry no load (every wheel is in contact at rest on flat track)"
+    if not message:
+        for i, (contact, force) in enumerate(zip(kind_layout(model).contacts, forces, strict=True)):
+            compression = hertz_compression(float(force) / contact.hertz_scale, params.hertz_coefficient)
+            if compression > STATIC_COMPRESSION_BOUND_M:
+                message = (f"wheel {i + 1}'s Hertz compression {compression:.3g} m is beyond the bound of "
+                           f"{STATIC_COMPRESSION_BOUND_M:g} m (a small-strain law; check wheelset.rolling_radius_m)")
+                break
     if not message:
         imbalance = abs(float(np.sum(forces)) - expected) / expected
         if not imbalance <= STATIC_BALANCE_TOL:

@@ -37,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
@@ -74,6 +75,12 @@ def _finite(path: str, value: Any, unit: str) -> float:
     if not math.isfinite(value):
         raise ParameterError(f"{path}: expected a finite number ({unit}), got {value!r}")
     return value
+
+
+#: Longest cosine irregularity [m]: EN 13848-1's longest band of track geometry, D3, ends at 200 m. A longer
+#: one is a forcing period beyond any the analyses were sized for (T = d / V: 720 s at 1 km/h, against the
+#: paper's 38.9 s there), and a run per period that never ends.
+MAX_COSINE_WAVELENGTH_M = 200.0
 
 
 def _positive(path: str, value: Any, unit: str) -> float:
@@ -206,11 +213,13 @@ class Track:
             "irregularity_depth_m",
             _non_negative(f"{section}.irregularity_depth_m", self.irregularity_depth_m, "m"),
         )
-        object.__setattr__(
-            self,
-            "irregularity_wavelength_m",
-            _positive(f"{section}.irregularity_wavelength_m", self.irregularity_wavelength_m, "m"),
-        )
+        wavelength = _positive(f"{section}.irregularity_wavelength_m", self.irregularity_wavelength_m, "m")
+        if wavelength > MAX_COSINE_WAVELENGTH_M:
+            raise ParameterError(
+                f"{section}.irregularity_wavelength_m: expected at most {MAX_COSINE_WAVELENGTH_M:g} m (the longest "
+                f"wavelengths of track geometry, EN 13848's band D3), got {self.irregularity_wavelength_m!r}"
+            )
+        object.__setattr__(self, "irregularity_wavelength_m", wavelength)
         if not isinstance(self.wheelset_delay, bool):
             raise ParameterError(f"{section}.wheelset_delay: expected true or false, got {self.wheelset_delay!r}")
         object.__setattr__(
@@ -472,13 +481,39 @@ def load_preset(name: str = "paper") -> WagonParameters:
     return from_dict(data, name=name)
 
 
+#: Largest parameter file read [bytes]: a preset is about 2 kB; a file beyond this is not one (a device that
+#: never ends would otherwise grow memory without bound).
+MAX_PARAMS_FILE_BYTES = 1 << 20
+
+#: The UTF-8 byte-order mark some editors write at the start of a file.
+UTF8_BOM = b"\xef\xbb\xbf"
+
+
 def load_params_file(path: str | Path) -> WagonParameters:
-    """Load parameters from a TOML file in the preset schema (may ``extends`` a shipped preset)."""
+    """Load parameters from a TOML file in the preset schema (may ``extends`` a shipped preset).
+
+    Only a regular file of at most :data:`MAX_PARAMS_FILE_BYTES` is read (a FIFO would block, a device
+    need never end); a UTF-8 byte-order mark is refused by name (TOML forbids it).
+    """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise ParameterError(f"params: {str(path)!r} is not a regular file (a folder, device, FIFO or socket)")
+        if st.st_size > MAX_PARAMS_FILE_BYTES:
+            raise ParameterError(f"params: {str(path)!r} has {st.st_size} bytes, expected at most "
+                                 f"{MAX_PARAMS_FILE_BYTES} (a TOML parameter file)")
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_PARAMS_FILE_BYTES + 1)  # the file may grow after the check
     except OSError as exc:
         raise ParameterError(f"params: cannot read {str(path)!r}: {exc.strerror}") from None
+    if len(raw) > MAX_PARAMS_FILE_BYTES:
+        raise ParameterError(
+            f"params: {str(path)!r} has more than {MAX_PARAMS_FILE_BYTES} bytes (a TOML parameter file)"
+        )
+    if raw.startswith(UTF8_BOM):
+        raise ParameterError(f"params: {str(path)!r} starts with a UTF-8 byte-order mark, which TOML does not allow; "
+                             "save it as UTF-8 without BOM")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
