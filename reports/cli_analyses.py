@@ -493,7 +493,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                 write_bifurcations_csv(out / "bifurcations.csv", located, store)
     written = ["poincare.csv", "summary.csv", RESULTS_DIR]
     written += ["bifurcations.csv"] if orbit is not None and not report.interrupted else []
-    out_dir.finish([out / name for name in written])
+    out_dir.finish([out / name for name in written], complete=not report.interrupted)
     for w in caught:
         if issubclass(w.category, CorruptEntryWarning):
             print(f"warning: {w.message}", file=sys.stderr)

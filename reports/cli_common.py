@@ -306,13 +306,13 @@ def check_positive_int(value: Any, field: str, *, minimum: int = 1, maximum: int
     """An integer in [``minimum``, ``maximum``] (minimum 1: "positive"; 0: "non-negative", e.g. a budget that 0
     switches off); ``maximum`` defaults to :data:`MAX_COUNT`."""
     top = MAX_COUNT if maximum is None else maximum
-    kind = ("a positive integer" if minimum == 1 else f"an integer >= {minimum}") + f" (at most {top})"
+    kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
     try:
         v = int(value)
     except (TypeError, ValueError):
-        raise UsageError(f"{field}: expected {kind}, got {value!r}") from None
+        raise UsageError(f"{field}: expected {kind}, got {value!r} (at most {top})") from None
     if not minimum <= v <= top or str(value).strip() not in (str(v), f"+{v}"):
-        raise UsageError(f"{field}: expected {kind}, got {value!r}")
+        raise UsageError(f"{field}: expected {kind}, got {value!r} (at most {top})")
     return v
 
 

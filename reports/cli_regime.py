@@ -23,6 +23,7 @@ from comparison.pipeline.registry import trajectory_solver
 from comparison.pipeline.store import RESULTS_DIR, CorruptEntryWarning
 from comparison.pipeline.sweep import run_tasks
 from comparison.study.regime_map import (
+    BLOWUP,
     CHAOTIC,
     DEFAULT_BIFURCATION,
     DEFAULT_LYAPUNOV,
@@ -95,12 +96,13 @@ def parse_vary(text: str, params: WagonParameters) -> VaryAxis:
 # -- the figure --------------------------------------------------------------------------------------------
 
 #: Colours of the regimes (period-N share one scale, darker with N).
-REGIME_COLOURS = {QUASI_PERIODIC: "#e6a817", CHAOTIC: "#c0392b", UNRESOLVED: "#9e9e9e", MISSING: "#ffffff"}
+REGIME_COLOURS = {QUASI_PERIODIC: "#e6a817", CHAOTIC: "#c0392b", UNRESOLVED: "#9e9e9e", BLOWUP: "#000000",
+                  MISSING: "#ffffff"}
 PERIOD_COLOURS = ("#2c7fb8", "#41b6c4", "#7fcdbb", "#253494", "#081d58")
 #: Half-width of the exponent colour scale's linear band [1/s]: the classifier's zero band is 1e-3 1/s
 #: (comparison.dynamics.regimes.DEFAULT_MLE_ZERO_TOL) and the measured uncertainties are 0.01-0.06 1/s.
 MLE_LINEAR_BAND_PER_S = 0.01
-SHORT_LABELS = {QUASI_PERIODIC: "QP", CHAOTIC: "C", UNRESOLVED: "?", MISSING: ""}
+SHORT_LABELS = {QUASI_PERIODIC: "QP", CHAOTIC: "C", UNRESOLVED: "?", BLOWUP: "B", MISSING: ""}
 
 
 def _edges(centres: np.ndarray) -> np.ndarray:
@@ -152,7 +154,7 @@ def regime_map_figure(rmap: RegimeMap):
 def _label_order(label: str) -> tuple[int, int]:
     if label.startswith("period-"):
         return 0, int(label.removeprefix("period-"))
-    return 1, [QUASI_PERIODIC, CHAOTIC, UNRESOLVED, MISSING].index(label) if label in REGIME_COLOURS else 9
+    return 1, [QUASI_PERIODIC, CHAOTIC, UNRESOLVED, BLOWUP, MISSING].index(label) if label in REGIME_COLOURS else 9
 
 
 def _colour(label: str) -> str:
@@ -216,7 +218,9 @@ def _cmd_regime_map(args: argparse.Namespace) -> int:
         rmap = collect_regime_map(store, plan)
         write_regime_map_csv(out / CSV_NAME, rmap)
         atomic_write_bytes(out / PNG_NAME, _png(rmap))
-    out_dir.finish([out / CSV_NAME, out / PNG_NAME, out / RESULTS_DIR])
+    n_missing = rmap.counts().get(MISSING, 0)  # cells whose entries vanished from the store during the run
+    out_dir.finish([out / CSV_NAME, out / PNG_NAME, out / RESULTS_DIR],
+                   complete=not report.interrupted and not n_missing)
     for w in caught:
         if issubclass(w.category, CorruptEntryWarning):
             print(f"warning: {w.message}", file=sys.stderr)
@@ -231,6 +235,10 @@ def _cmd_regime_map(args: argparse.Namespace) -> int:
     if report.interrupted:
         print("interrupted: every finished cell is stored; rerun the same command to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
+    if n_missing:
+        print(f"incomplete: {n_missing} cells have no valid stored result (the store lost them during the run); "
+              "rerun the same command to compute them", file=sys.stderr)
+        return 1
     return 1 if report.has_failures else 0
 
 

@@ -61,7 +61,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         # the figures are drawn on this machine, by as many processes as the local pool would have
         written = render_report(plan, store, out, study_wall_s=report.wall_s,
                                 workers=executor.workers or default_workers())
-        out_dir.finish([out / STORE_DIR, *(out / f for f in written.files)])
+        out_dir.finish([out / STORE_DIR, *(out / f for f in written.files)], complete=not report.interrupted)
     path = written.index
     size = path.stat().st_size
     print(f"study ({config.name}): {report.one_line()}")
@@ -108,7 +108,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
         metrics = compute_metrics(plan, store)
         write_metrics_csv(out / METRICS_CSV, metrics)
-        out_dir.finish([out / STORE_DIR, out / METRICS_CSV])
+        out_dir.finish([out / STORE_DIR, out / METRICS_CSV], complete=not report.interrupted)
     print(f"study (compare): {report.one_line()}")
     for c in verdict_matrix(metrics):
         print(f"  {c.case:<12s} {c.model:<8s} {c.comparison:<10s} {c.analysis:<19s} {c.verdict.upper():<8s} "

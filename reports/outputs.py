@@ -131,12 +131,15 @@ class OutputDir:
             if rel not in self.written:
                 self.written.append(rel)
 
-    def finish(self, files: Iterable[str | os.PathLike[str]] = ()) -> Path:
-        """Record ``files``, write the complete manifest and release the lock; returns the manifest's path."""
+    def finish(self, files: Iterable[str | os.PathLike[str]] = (), *, complete: bool = True) -> Path:
+        """Record ``files``, write the manifest and release the lock; returns the manifest's path.
+
+        ``complete=False`` for a run that wrote its outputs from a partial store (interrupted, or cells
+        missing): the manifest then says so, and a reader knows to rerun.
+        """
         self.record(files)
-        path = atomic_write_text(
-            self.path / MANIFEST_NAME, Manifest(self.kind, tool_version(), tuple(sorted(self.written)), True).to_json()
-        )
+        manifest = Manifest(self.kind, tool_version(), tuple(sorted(self.written)), complete)
+        path = atomic_write_text(self.path / MANIFEST_NAME, manifest.to_json())
         self.lock.release()
         return path
 

@@ -25,6 +25,7 @@ from comparison.study.regime_map import (
 )
 from reports import cli
 from reports.cli_regime import CSV_NAME, PNG_NAME
+from wagon.model import kmh_to_m_s
 from wagon.parameters import ParameterError, load_preset
 
 PARAMS = load_preset("empty-wagon")
@@ -65,6 +66,7 @@ def test_an_axis_value_that_makes_an_invalid_wagon_is_a_parameter_error():
                         kinematics="paper", params=PARAMS)  # fmt: skip
 
 
+@pytest.mark.integration
 def test_a_map_is_read_back_from_the_store_missing_cells_first(tmp_path):
     plan = _plan()
     store = ResultStore(tmp_path)
@@ -103,6 +105,7 @@ def _argv(out, *extra):
             *extra]  # fmt: skip
 
 
+@pytest.mark.integration
 def test_the_command_writes_the_map_and_resumes(tmp_path, capsys):
     out = tmp_path / "map"
     assert cli.main(_argv(out, "--workers", "1")) == 0
@@ -115,6 +118,7 @@ def test_the_command_writes_the_map_and_resumes(tmp_path, capsys):
     assert "0 computed, 8 reused" in capsys.readouterr().out
 
 
+@pytest.mark.integration
 def test_the_command_runs_on_a_dask_local_cluster(tmp_path, capsys):
     pytest.importorskip("distributed")
     local, dask = tmp_path / "local", tmp_path / "dask"
@@ -158,3 +162,49 @@ def test_an_unreachable_scheduler_is_exit_1_with_one_line(tmp_path, capsys, monk
     assert cli.main(_argv(tmp_path / "map", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9")) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("wagon-study regime-map: error: scheduler: cannot reach tcp://127.0.0.1:9"), err
+
+
+@pytest.mark.integration
+def test_a_map_whose_store_lost_cells_is_incomplete_and_exits_1(tmp_path, capsys, monkeypatch):
+    """Entries deleted while the map runs: the map says so, its manifest is not complete, the exit code is 1."""
+    import json
+
+    from reports import cli_regime
+    from reports.outputs import MANIFEST_NAME
+
+    real_collect = cli_regime.collect_regime_map
+
+    def collect_after_a_loss(store: ResultStore, plan):
+        store.path(plan.cells[0].bifurcation.key).unlink()  # as a user's rm during the run would
+        return real_collect(store, plan)
+
+    monkeypatch.setattr(cli_regime, "collect_regime_map", collect_after_a_loss)
+    out = tmp_path / "map"
+    assert cli.main(_argv(out, "--workers", "1")) == 1
+    err = capsys.readouterr().err
+    assert "incomplete: 1 cells have no valid stored result" in err
+    assert json.loads((out / MANIFEST_NAME).read_text())["complete"] is False
+
+
+def test_a_blown_up_cell_is_labelled_blowup_not_unresolved(tmp_path):
+    import math
+
+    import numpy as np
+    from test_result_shapes import _brute
+
+    from comparison.pipeline.runners import BruteForcePoint
+    from comparison.pipeline.store import make_entry
+    from comparison.study.regime_map import BLOWUP
+    from wagon.model import Status
+
+    plan = plan_regime_map([kmh_to_m_s(100.0)], VaryAxis("track.irregularity_depth_m", (0.01,)), engine="reference",
+                           model="quarter", kinematics="paper", params=load_preset("empty-wagon"))
+    store = ResultStore(tmp_path)
+    message = "state magnitude 1e3 exceeds the blow-up bound 100"
+    brute = dataclasses.replace(_brute(), status=Status.BLOWUP, message=message)
+    point = BruteForcePoint(brute=brute, contact_loss_fraction=np.zeros(2), min_contact_force_n=math.nan,
+                            max_contact_force_n=math.nan, status=Status.BLOWUP, message=message)
+    store.put(make_entry(plan.cells[0].bifurcation, outcome="failed", status=Status.BLOWUP.value, message=message,
+                         result=point.to_dict(), end_state=None, seed_used=False, wall_s=0.1,
+                         started_utc="2026-01-01T00:00:00Z"))
+    assert [p.regime for p in collect_regime_map(store, plan).points] == [BLOWUP]

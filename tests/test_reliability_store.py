@@ -328,6 +328,7 @@ def _wait_gone(pids: set[int], timeout_s: float) -> set[int]:
     return {p for p in pids if _alive(p)}
 
 
+@pytest.mark.integration
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to find the worker processes")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_workers_and_resource_tracker_die_with_the_sweep_process(tmp_path, sig):
@@ -357,6 +358,7 @@ def test_workers_and_resource_tracker_die_with_the_sweep_process(tmp_path, sig):
     assert (resumed.n_reused, resumed.n_computed) == (4, 0)
 
 
+@pytest.mark.integration
 def test_the_command_line_turns_sigterm_into_an_interrupt():
     code = (
         "import signal\n"
@@ -417,6 +419,7 @@ def test_params_file_that_is_not_utf8_is_a_parameter_error(tmp_path):
         load_params_file(f)
 
 
+@pytest.mark.integration
 def test_params_file_that_is_not_utf8_exits_2_with_one_line(tmp_path):
     f = tmp_path / "latin1.toml"
     raw = 'extends = "paper"\ndescription = "f\xfcr"\n'.encode("latin-1")
@@ -429,3 +432,22 @@ def test_params_file_that_is_not_utf8_exits_2_with_one_line(tmp_path):
     assert done.stderr.strip().splitlines() == [
         f"wagon-study params: error: params: {str(f)!r} is not UTF-8 text (byte 0xfc at offset {offset})"
     ]
+
+
+@pytest.mark.integration
+def test_an_interrupted_report_is_marked_incomplete(tmp_path, monkeypatch, capsys):
+    """SIGTERM (Ctrl-C) mid-study: the report renders what is stored, but its manifest says incomplete, exit 130."""
+    import dataclasses
+    import json
+
+    from reports import cli, cli_report
+    from reports.outputs import MANIFEST_NAME
+
+    def interrupted(plan, store, **kwargs):
+        return dataclasses.replace(run_tasks([], store, progress=False), interrupted=True)
+
+    monkeypatch.setattr(cli_report, "run_study", interrupted)
+    out = tmp_path / "rep"
+    assert cli.main(["report", "--config", "tiny", "--out", str(out), "--no-progress"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert json.loads((out / MANIFEST_NAME).read_text())["complete"] is False

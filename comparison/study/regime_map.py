@@ -38,7 +38,7 @@ from comparison.pipeline.runners import BifurcationSettings, BruteForcePoint, Ly
 from comparison.pipeline.store import ResultStore, StoredEntry
 from comparison.pipeline.tasks import Task
 from wagon.files import atomic_open_text
-from wagon.model import SolverSettings, m_s_to_kmh
+from wagon.model import SolverSettings, Status, m_s_to_kmh
 from wagon.parameters import WagonParameters
 
 #: Cap of the settled transient [forcing periods]. The empty wagon's quarter model settles within
@@ -69,6 +69,8 @@ DEFAULT_LYAPUNOV = LyapunovSettings(method="benettin", transient_periods=10, n_p
 QUASI_PERIODIC = "quasi-periodic"
 CHAOTIC = "chaotic"
 UNRESOLVED = "unresolved"
+#: the motion left the blow-up bound (wagon.model.BLOWUP_BOUND): no regime, and not for want of settling
+BLOWUP = "blowup"
 MISSING = "missing"
 
 
@@ -270,7 +272,8 @@ def collect_regime_map(store: ResultStore, plan: RegimeMapPlan) -> RegimeMap:
                                          status="missing", message="no valid stored brute force", **common))
             continue
         if bif.result is None:
-            points.append(RegimeMapPoint(regime=UNRESOLVED, period=0, settled=False, transient_periods=0,
+            label = BLOWUP if bif.status == Status.BLOWUP.value else UNRESOLVED
+            points.append(RegimeMapPoint(regime=label, period=0, settled=False, transient_periods=0,
                                          status=bif.status, message=bif.message, **common))
             continue
         brute = BruteForcePoint.from_dict(bif.result).brute
@@ -278,8 +281,9 @@ def collect_regime_map(store: ResultStore, plan: RegimeMapPlan) -> RegimeMap:
         status, message = bif.status, bif.message or regime.message
         if bif.ok and lyap_entry is not None and not lyap_entry.ok:
             status, message = lyap_entry.status, f"exponent: {lyap_entry.message}"
+        label = BLOWUP if brute.status is Status.BLOWUP else regime_label(regime.regime, regime.period)
         points.append(
-            RegimeMapPoint(regime=regime_label(regime.regime, regime.period), period=int(regime.period),
+            RegimeMapPoint(regime=label, period=int(regime.period),
                            settled=bool(brute.settled), transient_periods=int(brute.transient_periods),
                            status=status, message=message, **common)
         )  # fmt: skip
