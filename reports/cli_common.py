@@ -26,17 +26,9 @@ from comparison.pipeline.executor import (
     open_executor,
 )
 from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES, check_engine_options, engine_names, engine_spec
-from wagon.model import MODEL_KINDS, SolverSettings, dof_names, kmh_to_m_s
+from wagon.model import MAX_SPEED_KMH, MIN_SPEED_KMH, MODEL_KINDS, SolverSettings, dof_names, kmh_to_m_s
 from wagon.parameters import ParameterError, WagonParameters, resolve_parameters
 from wagon.track import checked_track
-
-#: Speeds the study accepts [km/h]. The cost of every analysis grows as the forcing period
-#: T = d / V (its steps per period at the fixed 1e-4 s step): at 1 km/h, T = 38.9 s for the paper's
-#: d = 10.8 m, 389 000 steps per period, so the default Lyapunov run (1200 periods) takes minutes, and
-#: towards 0 km/h a run never ends. Below walking pace there is no vibration to study.
-#: 500 km/h is beyond any freight wagon and beyond where the irregularity model means anything.
-MIN_SPEED_KMH = 1.0
-MAX_SPEED_KMH = 500.0
 
 #: Finest speed difference the outputs tell apart [km/h]: two speeds closer than this would be two rows with
 #: one label.

@@ -115,3 +115,29 @@ def test_an_absurd_hertz_compression_is_no_equilibrium(capsys):
     code, _, err = run_cli(capsys, "static", "--model", "half", "--set", "wheelset.rolling_radius_m=1e-30")
     assert code == 1
     assert "Hertz compression 1.86 m is beyond the bound" in one_error_line(err)
+
+
+# -- the Python API checks what the command line checks ---------------------------------------------
+
+
+@pytest.mark.parametrize("speed", [1e-9, 1e9, 0.0, float("nan")])
+def test_the_api_refuses_a_speed_the_command_line_refuses(speed):
+    """``shoot_orbit(model, 1e-9, guess)`` hung (a period of 1e10 s); at 1e9 m/s it reported a "converged" orbit
+    whose period (1e-8 s) is below the integrator's step."""
+    import numpy as np
+
+    from comparison.dynamics.orbits import shoot_orbit
+    from reference_ode import build_model
+    from wagon.parameters import load_preset
+
+    model = build_model(load_preset("paper"), "quarter")
+    with pytest.raises(ValueError, match="^speed: expected"):
+        shoot_orbit(model, speed, np.zeros(2 * 6))
+
+
+@pytest.mark.parametrize("params", [None, {"carbody": {"mass_kg": 1.0}}], ids=["none", "dict"])
+def test_the_api_refuses_parameters_that_are_not_wagon_parameters(params):
+    from comparison.pipeline.registry import build_model
+
+    with pytest.raises(TypeError, match="^params: expected a WagonParameters"):
+        build_model("reference", params, "quarter")

@@ -392,7 +392,17 @@ MODEL_KINDS: tuple[str, ...] = tuple(LAYOUT_BUILDERS)
 
 
 def layout(params: WagonParameters, kind: str) -> Layout:
-    """The layout of model ``kind`` for ``params``; ``ValueError`` naming ``model`` for an unknown kind."""
+    """The layout of model ``kind`` for ``params``; ``ValueError`` naming ``model`` for an unknown kind.
+
+    Every engine builds its model from this, so it is where the Python API refuses parameters that are not a
+    :class:`wagon.parameters.WagonParameters` (``TypeError`` naming ``params``; a dict or ``None`` once failed
+    deep inside with an ``AttributeError``).
+    """
+    if not isinstance(params, WagonParameters):
+        raise TypeError(
+            f"params: expected a WagonParameters (wagon.parameters.load_preset, resolve_parameters), "
+            f"got {type(params).__name__}"
+        )
     try:
         builder = LAYOUT_BUILDERS[kind]
     except (KeyError, TypeError):

@@ -429,11 +429,30 @@ class TangentModel(Model, Protocol):
     ) -> TangentFlow: ...
 
 
+#: Speeds the study accepts [km/h], in the command line and the Python API alike. The cost of every analysis
+#: grows as the forcing period T = d / V (its steps per period at the fixed 1e-4 s step): at 1 km/h, T = 38.9 s
+#: for the paper's d = 10.8 m, 389 000 steps per period, so the default Lyapunov run (1200 periods) takes minutes,
+#: and towards 0 km/h a run never ends. Below walking pace there is no vibration to study. 500 km/h is beyond any
+#: freight wagon and beyond where the irregularity model means anything (and a period of 1e-8 s, at 1e9 m/s, is
+#: below the integrators' step: an "orbit" found there is no motion).
+MIN_SPEED_KMH = 1.0
+MAX_SPEED_KMH = 500.0
+
+
 def check_speed(speed_m_s: float) -> float:
-    """Validate a train speed [m/s]; raise ``ValueError`` naming the field."""
-    speed = float(speed_m_s)
+    """Validate a train speed [m/s], in [MIN_SPEED_KMH, MAX_SPEED_KMH]; raise ``ValueError`` naming the field."""
+    try:
+        speed = float(speed_m_s)
+    except (TypeError, ValueError):
+        raise ValueError(f"speed: expected a speed in m/s, got {speed_m_s!r}") from None
     if not (np.isfinite(speed) and speed > 0.0):
         raise ValueError(f"speed: expected a positive finite speed, got {speed_m_s!r} m/s")
+    low, high = kmh_to_m_s(MIN_SPEED_KMH), kmh_to_m_s(MAX_SPEED_KMH)
+    if not low <= speed <= high:
+        raise ValueError(
+            f"speed: expected a speed in [{low:.4g}, {high:.4g}] m/s ({MIN_SPEED_KMH:g}-{MAX_SPEED_KMH:g} km/h), "
+            f"got {speed_m_s!r} m/s"
+        )
     return speed
 
 
