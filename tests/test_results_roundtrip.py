@@ -105,7 +105,23 @@ def build(cls: type[AnalysisResult], optional_none: bool, values: _Values | None
     hints = typing.get_type_hints(cls)
     kwargs = {f.name: _value(hints[f.name], f"{_name(cls)}.{f.name}", optional_none, values)
               for f in dataclasses.fields(cls)}
+    for name, dims in cls.array_shapes.items():  # the documented shapes, which from_dict checks
+        kwargs[name] = _shaped(kwargs[name], dims)
     return cls(**kwargs)
+
+
+#: Sizes of the named dimensions of the shaped fields (``"2x"`` is twice ``x``): small, and distinct, so that
+#: an array filled in the wrong order would not pass by symmetry.
+DIM_SIZES = {"n_dof": 2, "n_wheels": 3}
+OTHER_DIM_SIZE = 5
+
+
+def _shaped(a: np.ndarray, dims: tuple[str, ...]) -> np.ndarray:
+    """``a``'s values (and dtype), cycled into the shape ``dims`` names; an empty ``a`` stays empty."""
+    if a.size == 0:
+        return a
+    shape = tuple((2 if d.startswith("2") else 1) * DIM_SIZES.get(d.removeprefix("2"), OTHER_DIM_SIZE) for d in dims)
+    return np.resize(a.ravel(), shape)
 
 
 def _value(hint, where: str, optional_none: bool, values: _Values):
