@@ -19,6 +19,9 @@ from pathlib import Path
 
 import pytest
 
+#: Dask clusters of real worker processes, killed mid-run.
+pytestmark = pytest.mark.integration
+
 pytest.importorskip("distributed")
 
 from test_comparison_sweep import SPEEDS, _chain  # noqa: E402
@@ -26,7 +29,7 @@ from test_comparison_sweep_standins import LogisticSettings, logistic_samples  #
 from test_reliability_store import _alive, _descendants  # noqa: E402
 
 from comparison.pipeline.executor import DaskExecutor, open_executor  # noqa: E402
-from comparison.pipeline.runners import BifurcationSettings
+from comparison.pipeline.runners import BifurcationSettings  # noqa: E402
 from comparison.pipeline.store import ResultStore  # noqa: E402
 from comparison.pipeline.sweep import run_tasks  # noqa: E402
 from comparison.pipeline.tasks import speed_chain, unique_tasks  # noqa: E402
@@ -195,3 +198,22 @@ def test_a_killed_client_takes_its_cluster_with_it_and_a_rerun_resumes(tmp_path,
     run_tasks(fresh_tasks, fresh, workers=1, progress=False)
     resumed_samples = [store.get(t.key).result["samples"] for t in tasks]
     assert resumed_samples == [fresh.get(t.key).result["samples"] for t in fresh_tasks]
+
+
+def test_a_port_that_speaks_another_protocol_is_one_line_within_the_timeout(monkeypatch):
+    """An HTTP server accepts the connection and never answers as Dask would: once, the client waited forever."""
+    import socket
+
+    from comparison.pipeline import executor as executor_module
+    from comparison.pipeline.executor import ExecutorLost
+
+    monkeypatch.setattr(executor_module, "DASK_CONNECT_TIMEOUT_S", 2.0)
+    monkeypatch.setattr(executor_module, "DASK_HANDSHAKE_GRACE_S", 1.0)
+    with socket.socket() as silent:  # listens (the kernel completes the TCP handshake) and never says a word
+        silent.bind(("127.0.0.1", 0))
+        silent.listen(8)
+        port = silent.getsockname()[1]
+        start = time.monotonic()
+        with pytest.raises(ExecutorLost, match=f"scheduler: tcp://127.0.0.1:{port}"):
+            DaskExecutor(scheduler=f"tcp://127.0.0.1:{port}")
+        assert time.monotonic() - start < 30.0

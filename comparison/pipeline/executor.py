@@ -80,6 +80,9 @@ DASK_RETRIES = 1
 #: Seconds the client waits to reach an existing Dask scheduler before giving up.
 DASK_CONNECT_TIMEOUT_S = 30.0
 
+#: Seconds beyond the connect timeout that the handshake may take before the address is given up.
+DASK_HANDSHAKE_GRACE_S = 5.0
+
 #: Host a LocalCluster binds to: this machine only, never an open port on the network.
 LOCAL_CLUSTER_HOST = "127.0.0.1"
 
@@ -318,10 +321,7 @@ class DaskExecutor(Executor):
             self._client = distributed.Client(self._cluster)
         else:
             self.address = check_scheduler_address(scheduler)
-            try:
-                self._client = distributed.Client(self.address, timeout=DASK_CONNECT_TIMEOUT_S)
-            except (OSError, TimeoutError) as exc:
-                raise ExecutorLost(f"scheduler: cannot reach {self.address}: {type(exc).__name__}: {exc}") from None
+            self._client = _connect(distributed, self.address)
         # pure=False: a call is a computation to run, not a value Dask may share between equal arguments
         self._executor = self._client.get_executor(pure=False, retries=int(retries))
         self._killed_worker: type[BaseException] = distributed.KilledWorker
@@ -354,6 +354,40 @@ class DaskExecutor(Executor):
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()
+
+
+def _connect(distributed: Any, address: str) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``address``, or :class:`ExecutorLost` within the connect timeout.
+
+    ``Client``'s own timeout covers reaching the port, not the handshake after it: a server of another
+    protocol (an HTTP server) accepts the connection and never answers, and the client waits forever; a proxy's
+    reply read as a Dask frame asked for exabytes. So the connection is made in a thread given
+    :data:`DASK_CONNECT_TIMEOUT_S` (plus :data:`DASK_HANDSHAKE_GRACE_S`) in all, and any failure is one line.
+    """
+    box: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = distributed.Client(address, timeout=DASK_CONNECT_TIMEOUT_S)
+        except BaseException as exc:  # noqa: BLE001 - reported below as the one line it is
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(DASK_CONNECT_TIMEOUT_S + DASK_HANDSHAKE_GRACE_S)
+    if thread.is_alive():
+        raise ExecutorLost(
+            f"scheduler: {address} accepted the connection but no Dask scheduler answered within "
+            f"{DASK_CONNECT_TIMEOUT_S + DASK_HANDSHAKE_GRACE_S:g} s (a server of another protocol?)"
+        )
+    if "error" in box:
+        exc = box["error"]
+        if isinstance(exc, (OSError, TimeoutError)):
+            raise ExecutorLost(f"scheduler: cannot reach {address}: {type(exc).__name__}: {exc}") from None
+        raise ExecutorLost(
+            f"scheduler: {address} did not answer as a Dask scheduler ({type(exc).__name__}: {exc})"
+        ) from None
+    return box["client"]
 
 
 def default_workers() -> int:
