@@ -45,6 +45,7 @@ def test_only_option_is_checked():
             parse_only(bad)
 
 
+@pytest.mark.integration
 def test_plain_python_baseline_rhs_equals_the_compiled_reference():
     """The baseline's RHS is an independent transcription of Eq. (1); it must give the reference's f(t, y)."""
     params = load_preset("paper")
@@ -61,6 +62,7 @@ def test_plain_python_baseline_rhs_equals_the_compiled_reference():
         np.testing.assert_allclose(rhs(t, y), expected, rtol=1e-9, atol=1e-9 * np.max(np.abs(expected)))
 
 
+@pytest.mark.slow
 def test_smoke_run_writes_table_and_json(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run(

@@ -61,6 +61,7 @@ def test_params_json_and_toml(capsys):
     assert code == 0 and "mass_kg = 20000.0" in out
 
 
+@pytest.mark.integration
 def test_console_script_exit_code_and_help():
     exe = [sys.executable, "-m", "reports.cli"]
     bad = subprocess.run([*exe, "static", "--preset", "nope"], capture_output=True, text=True, timeout=120)

@@ -10,6 +10,7 @@ from reports.cli import main
 SWEEP = ["sweep", "--speeds", "200,250", "--transient-periods", "5", "--samples", "3", "--no-progress"]
 
 
+@pytest.mark.integration
 @pytest.mark.skipif(not dask_available(), reason="the dask extra is part of dev; CI installs it")
 def test_sweep_on_dask_writes_the_same_files_as_the_local_pool(tmp_path):
     assert main([*SWEEP, "--workers", "2", "--out", str(tmp_path / "local")]) == 0

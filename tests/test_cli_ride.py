@@ -33,6 +33,7 @@ def test_ride_on_the_random_track_prints_the_criteria_of_the_record(capsys):
     assert all(lim > 90e3 for lim in d["wheel_force_limit_n"])
 
 
+@pytest.mark.integration
 def test_both_engines_give_the_same_random_track_ride(capsys):
     args = ["--model", "quarter", *RANDOM, "--duration", "12", "--transient", "2"]
     ref = _ride(capsys, "--engine", "reference", "--kinematics", "exact", *args)
@@ -44,6 +45,7 @@ def test_both_engines_give_the_same_random_track_ride(capsys):
     assert exu["max_wheel_unloading"] == pytest.approx(ref["max_wheel_unloading"], rel=1e-6)
 
 
+@pytest.mark.integration
 def test_a_cosine_ride_after_a_long_transient_has_the_orbits_sperling_index(capsys):
     """After 100 s the lightly damped car body is on its period-1 orbit: the record's Welch Sperling index is
     the orbit's harmonic one within the Welch estimate's tolerance (measured 1e-4 at 100 s, 1e-5 at 1000 s)."""

@@ -74,6 +74,7 @@ def test_threshold_never_below_the_rounding_floor():
     assert newton_threshold(0.0, np.zeros(3)) == ROUNDING_FLOOR
 
 
+@pytest.mark.integration
 def test_empty_wagon_half_continued_60_to_75_kmh_converges():
     """Regression: undamped Newton from the 60 km/h orbit blew up at 75 km/h (iteration 4, empty message)."""
     model = build_model("reference", load_preset("empty-wagon"), "half")

@@ -83,6 +83,7 @@ def test_a_seed_from_a_failed_task_falls_back_to_the_unseeded_start(tmp_path):
     assert third.result["samples"] == logistic_samples(3.3, settings.x0, 4)
 
 
+@pytest.mark.integration
 def test_one_and_two_workers_give_identical_results(tmp_path):
     settings = LogisticSettings(iterations=20)
     # a forward and a backward chain run side by side, with the unseeded points beside them
@@ -110,6 +111,7 @@ _SWEEP_SCRIPT = textwrap.dedent(
 )
 
 
+@pytest.mark.integration
 def test_sigkilled_sweep_resumes_to_the_same_points_as_an_uninterrupted_one(tmp_path):
     # sleep 0.4 s per point: long enough to kill between points, short enough for the default suite
     sleep_s = 0.4

@@ -11,10 +11,13 @@ from wagon.model import Model, SolverSettings, Status, n_wheels, state_names
 from wagon.parameters import load_preset
 
 CASES = [(e, m, k) for e, spec in ENGINES.items() for m in spec.models for k in spec.kinematics]
+#: The full wagon's cases (17 DOF; Exudyn's kinematic trees cost about 14 half wagons a step) run in the
+#: integration tier; the quarter and half cases check every rule in the default run.
+TIERED_CASES = [pytest.param(c, marks=pytest.mark.integration) if c[1] == "full" else c for c in CASES]
 SPEED = 100 / 3.6  # m/s, the paper's headline speed
 
 
-@pytest.fixture(scope="module", params=CASES, ids=lambda c: "-".join(c))
+@pytest.fixture(scope="module", params=TIERED_CASES, ids=lambda c: "-".join(c))
 def case(request):
     engine, model, kin = request.param
     return build_model(engine, load_preset("paper"), model, kinematics=kin)

@@ -1,6 +1,7 @@
 """Issue 15: the engines' step placement where the wheel leaves the rail, and the event-located tight reference."""
 
 import numpy as np
+import pytest
 
 from comparison.dynamics.orbits import first_periodic_section
 from comparison.pipeline.registry import build_model
@@ -26,6 +27,7 @@ def test_exudyn_off_grid_samples_keep_the_reference_grid():
     assert np.max(np.abs(a.y[:, :6] - b.y[:, :6]) / q_range) < 1e-10
 
 
+@pytest.mark.integration
 def test_convergence_study_converges_to_the_event_located_reference():
     s = convergence_study(CASE, 60.0, transient_periods=2, n_samples=3, refinements=(1, 2))
     assert s.n_events > 0

@@ -29,6 +29,9 @@ from wagon.random_track import TrackProfile
 from wagon.track import RandomTrack
 from wagon.units import kmh_to_m_s
 
+#: The full wagon on random track in both engines: minutes of 3D integration.
+pytestmark = pytest.mark.integration
+
 SPEED = kmh_to_m_s(100.0)
 T_RUN = np.linspace(0.0, 5.0, 1001)
 

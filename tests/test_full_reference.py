@@ -137,6 +137,7 @@ def test_full_modes_contain_the_half_models_and_seven_roll_modes(kin):
         assert np.sum(shape[roll_rows] ** 2) >= (1 - 1e-12) * np.sum(shape**2), f
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("kin", KINEMATICS)
 def test_full_20_s_run_on_identical_rails_is_the_half_models_and_roll_stays_zero(kin):
     half, full = _models(kin)

@@ -14,6 +14,7 @@ at states far from equilibrium (angles of 10-20 mrad, rates of 0.05 rad/s), wher
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import sympy as sm  # a dev dependency (pyproject.toml)
 import sympy.physics.mechanics as me
 
@@ -83,6 +84,7 @@ def _lagrange_accelerations(model):
     return accelerations
 
 
+@pytest.mark.integration
 def test_reference_exact_full_accelerations_are_lagranges_equations_of_the_rigid_bodies():
     params = load_preset("paper").replace({"track.irregularity_depth_m": 0.0})
     model = reference_ode.build_model(params, "full", kinematics="exact")

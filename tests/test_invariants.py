@@ -267,6 +267,7 @@ def test_invariants_refuse_a_forcing_without_a_period():
 PRESET = "empty-wagon-large-irregularity"
 
 
+@pytest.mark.integration
 def test_reference_at_a_chaotic_speed_perturbed_runs_agree_and_another_speed_does_not():
     """160 km/h is chaotic (Benettin lambda T ~ 2 per period, measured); 140 km/h is a stable orbit."""
     model = build_model("reference", load_preset(PRESET), "quarter", kinematics="exact")

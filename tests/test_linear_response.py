@@ -108,6 +108,7 @@ def test_startup_deficit_is_the_missing_power_of_a_resonance_started_from_rest()
     assert startup_deficit(zeta * 2 * np.pi * f0, 10 * transient * 100, record) < 1e-12
 
 
+@pytest.mark.integration
 def test_expected_welch_psd_is_on_the_welch_bins_and_positive_in_the_band():
     params = load_preset("paper-fra-5")
     model = build_model("reference", params, "quarter", kinematics="paper")
@@ -120,6 +121,7 @@ def test_expected_welch_psd_is_on_the_welch_bins_and_positive_in_the_band():
     assert np.sum(e.welch[1:]) * 0.1 == pytest.approx(np.sum(e.fine[fine_f < 200.0]) * e.fine_df_hz, rel=1e-3)
 
 
+@pytest.mark.integration
 def test_both_engines_ride_the_paper_wagon_on_random_track_as_the_linear_prediction_says():
     params = load_preset("paper-fra-5")
     settings = RideSettings(duration_s=45.0)
@@ -134,6 +136,7 @@ def test_both_engines_ride_the_paper_wagon_on_random_track_as_the_linear_predict
     assert np.max(np.abs(a.sperling_wz - b.sperling_wz)) <= 1e-9  # same profile, same equations
 
 
+@pytest.mark.integration
 def test_a_noise_floor_ride_is_perturbed_half_way_through_the_transient_and_validated():
     import dataclasses
 

@@ -60,6 +60,7 @@ def _is_fixed_point(model, orbit: orbits.OrbitResult) -> None:
         ("empty-wagon", "half", 160.0, None),
     ],
 )
+@pytest.mark.integration
 def test_orbit_where_the_short_seed_fails(preset, model_kind, speed_kmh, start_kmh):
     model = build_model("reference", load_preset(preset), model_kind, kinematics="exact")
     v = kmh_to_m_s(speed_kmh)
@@ -74,6 +75,7 @@ def test_orbit_where_the_short_seed_fails(preset, model_kind, speed_kmh, start_k
         _same_orbit(found.orbit, _continued(model, speed_kmh, start_kmh))
 
 
+@pytest.mark.integration
 def test_orbit_cli_says_which_route_found_it(capsys):
     rc = main(["orbit", "--preset", "empty-wagon", "--kinematics", "exact", "--speed", "170", "--json"])
     payload = json.loads(capsys.readouterr().out)
@@ -82,6 +84,7 @@ def test_orbit_cli_says_which_route_found_it(capsys):
     assert payload["routes_tried"][0].startswith(f"seed transient of {S.seed_transient_periods} periods: failed")
 
 
+@pytest.mark.integration
 def test_orbit_cli_exits_1_with_one_line_when_every_route_fails(capsys):
     # A toy budget: no long run, no anchors; 30 mm irregularity at 170 km/h is chaotic (MLE +5.8 1/s)
     rc = main(["orbit", "--preset", "empty-wagon-large-irregularity", "--kinematics", "exact", "--speed", "170",

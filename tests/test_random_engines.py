@@ -67,6 +67,7 @@ def test_every_wheel_sees_the_stored_profile_at_the_contact(engine, random_param
     np.testing.assert_allclose(eta_seen, eta_track, rtol=0, atol=1e-16)
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("model_kind", ["quarter", "half"])
 def test_engines_agree_on_a_ten_second_random_track_run(model_kind, random_params):
     t = np.linspace(0.0, 10.0, 2001)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import re
 import shlex
+import shutil
 from pathlib import Path
 
 import pytest
@@ -69,8 +70,8 @@ def substituted(argv: tuple[str, ...]) -> list[str]:
 
 
 COMMANDS = readme_commands(README.read_text(encoding="utf-8"))
-#: What runs: each documented command with its substitutes, once. The tiny report takes ~15-40 s on
-#: a shared 2-core machine, so it runs under ``slow``; the default run has its fast variant (below).
+#: What runs: each documented command with its substitutes, once. The report reads the tiny study computed
+#: once per test run (integration tier); the default run has its fast variant (below).
 RUNS = list(dict.fromkeys(tuple(substituted(argv)) for argv in COMMANDS))
 REPORT_RUNS = [run for run in RUNS if run[0] == "report"]
 OTHER_RUNS = [run for run in RUNS if run[0] != "report"]
@@ -97,14 +98,19 @@ def no_study(monkeypatch):
     monkeypatch.setattr(cli_report, "run_study", lambda plan, store, **kw: run_tasks([], store, progress=False))
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("command", OTHER_RUNS, ids=lambda a: " ".join(a))
 def test_readme_command_runs(command, tmp_path, monkeypatch, capsys):
     _run_and_check(list(command), tmp_path, monkeypatch, capsys)
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 @pytest.mark.parametrize("command", REPORT_RUNS, ids=lambda a: " ".join(a))
-def test_readme_report_runs(command, tmp_path, monkeypatch, capsys):
+def test_readme_report_runs(command, tmp_path, monkeypatch, capsys, tiny_report):
+    """The documented report command, on the tiny study's folder computed once per run: it reuses every
+    stored task and renders the report again (the study's computation is tests/test_report_html.py's)."""
+    out = getattr(cli.build_parser().parse_args(list(command)), "out")
+    shutil.copytree(tiny_report, tmp_path / out)
     _run_and_check(list(command), tmp_path, monkeypatch, capsys)
 
 

@@ -123,6 +123,7 @@ def test_failed_static_solution_exits_1_with_one_line(capsys, argv, reason):
     assert out == ""
 
 
+@pytest.mark.integration
 def test_computation_error_is_exit_1_without_traceback_in_a_real_process():
     res = subprocess.run(
         [sys.executable, "-m", "reports.cli", "static", *EXUDYN_NO_CONVERGENCE], capture_output=True, text=True,

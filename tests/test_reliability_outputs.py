@@ -123,6 +123,7 @@ def test_atomic_helpers_replace_whole_files_and_clean_up(tmp_path):
     assert path.stat().st_mode & 0o044
 
 
+@pytest.mark.integration
 def test_simulate_killed_during_its_write_leaves_the_previous_csv(tmp_path):
     """SIGKILL while ``simulate`` writes a large CSV: the complete previous file survives."""
     out = tmp_path / "run.csv"
@@ -166,6 +167,7 @@ def _sweep(out: Path, speeds: str) -> subprocess.Popen:
     )
 
 
+@pytest.mark.integration
 def test_second_sweep_into_a_busy_folder_is_refused_and_the_first_completes(tmp_path):
     out = tmp_path / "sweep"
     first = _sweep(out, "60:140:10")
@@ -253,6 +255,7 @@ def no_study(monkeypatch):
     monkeypatch.setattr(cli_report, "run_study", lambda plan, store, **kw: run_tasks([], store, progress=False))
 
 
+@pytest.mark.integration
 def test_forced_report_lists_and_records_only_its_own_files(foreign, capsys, no_study):
     code, _, err = run_cli(
         capsys, "report", "--config", "tiny", "--out", str(foreign), "--force", "--workers", "1", "--no-progress"

@@ -55,6 +55,9 @@ from reports.cli_report import STORE_DIR, compare_config
 from wagon.model import dof_names
 from wagon.parameters import load_preset
 
+#: A real study of both engines and wagon-study compare, end to end.
+pytestmark = pytest.mark.integration
+
 CASE, MODEL = "paper", "quarter"
 #: The speed both engines run [km/h] (the tiny sizing's grid of the engine under test).
 SPEED = 100.0

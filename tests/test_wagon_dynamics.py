@@ -26,6 +26,7 @@ PAPER = load_preset("paper")
 LARGE = load_preset("empty-wagon-large-irregularity")
 
 
+@pytest.mark.integration
 def test_paper_quarter_orbits_converge_40_to_300_kmh_with_multipliers_of_the_linear_modes():
     model = build_model("reference", PAPER, "quarter")
     lam = model.linear_modes().eigenvalues
@@ -44,6 +45,7 @@ def test_paper_quarter_orbits_converge_40_to_300_kmh_with_multipliers_of_the_lin
         assert o.mle_per_s == pytest.approx(float(np.max(lam.real)), rel=1e-4)
 
 
+@pytest.mark.integration
 def test_short_transient_on_paper_is_an_unsettled_transient_not_a_torus():
     model = build_model("reference", PAPER, "quarter")
     v = kmh_to_m_s(100.0)
@@ -57,6 +59,7 @@ def test_short_transient_on_paper_is_an_unsettled_transient_not_a_torus():
     assert regime.regime == "unresolved" and "unsettled transient" in regime.message
 
 
+@pytest.mark.integration
 def test_large_irregularity_is_chaotic_at_170_kmh_and_periodic_at_100_kmh():
     model = build_model("reference", LARGE, "quarter")
     inside = mle_benettin(model, kmh_to_m_s(170.0), transient_periods=200, n_periods=500, n_blocks=5)
@@ -91,6 +94,7 @@ def test_exudyn_floquet_and_benettin_agree_with_the_reference():
     assert math.isfinite(chaotic.mle_per_s)
 
 
+@pytest.mark.integration
 def test_settled_diagram_does_not_take_a_decaying_transient_for_period_p():
     """Paper quarter model at 85 km/h: the car-body pitch transient rotates by 0.219 Hz x T = 0.100
     per forcing period, so its Poincare points nearly repeat every 10 periods while still decaying
@@ -106,6 +110,7 @@ def test_settled_diagram_does_not_take_a_decaying_transient_for_period_p():
     assert classify_brute_force(res).period == 1
 
 
+@pytest.mark.integration
 def test_settled_means_every_coordinate_settled_and_classifies():
     """Paper quarter model at 200 km/h (issue 13): with a full-state Euclidean size (dominated by the
     wheelset velocities) the column was 'settled' after 3300 periods while the car-body Poincare points
