@@ -23,14 +23,9 @@ from comparison.pipeline.registry import trajectory_solver
 from comparison.pipeline.store import RESULTS_DIR, CorruptEntryWarning
 from comparison.pipeline.sweep import run_tasks
 from comparison.study.regime_map import (
-    BLOWUP,
-    CHAOTIC,
     DEFAULT_BIFURCATION,
     DEFAULT_LYAPUNOV,
     MISSING,
-    QUASI_PERIODIC,
-    UNRESOLVED,
-    RegimeMap,
     RegimeMapSettings,
     VaryAxis,
     collect_regime_map,
@@ -49,9 +44,10 @@ from reports.cli_common import (
     solver_from_args,
     solver_parent,
 )
+from reports.html_regime import regime_map_png
 from reports.outputs import add_force_argument, prepare_output_dir
 from wagon.files import atomic_write_bytes
-from wagon.model import kmh_to_m_s, m_s_to_kmh
+from wagon.model import kmh_to_m_s
 from wagon.parameters import ParameterError, WagonParameters
 
 #: Most values of ``--vary``; the cells (speeds x values) are capped at MAX_SPEEDS as one sweep's speeds are.
@@ -91,83 +87,6 @@ def parse_vary(text: str, params: WagonParameters) -> VaryAxis:
         except ParameterError as exc:
             raise UsageError(f"vary: {exc}") from None
     return axis
-
-
-# -- the figure --------------------------------------------------------------------------------------------
-
-#: Colours of the regimes (period-N share one scale, darker with N).
-REGIME_COLOURS = {QUASI_PERIODIC: "#e6a817", CHAOTIC: "#c0392b", UNRESOLVED: "#9e9e9e", BLOWUP: "#000000",
-                  MISSING: "#ffffff"}
-PERIOD_COLOURS = ("#2c7fb8", "#41b6c4", "#7fcdbb", "#253494", "#081d58")
-#: Half-width of the exponent colour scale's linear band [1/s]: the classifier's zero band is 1e-3 1/s
-#: (comparison.dynamics.regimes.DEFAULT_MLE_ZERO_TOL) and the measured uncertainties are 0.01-0.06 1/s.
-MLE_LINEAR_BAND_PER_S = 0.01
-SHORT_LABELS = {QUASI_PERIODIC: "QP", CHAOTIC: "C", UNRESOLVED: "?", BLOWUP: "B", MISSING: ""}
-
-
-def _edges(centres: np.ndarray) -> np.ndarray:
-    """Cell edges around sorted centres (a single centre gets a unit-relative width)."""
-    c = np.asarray(centres, dtype=float)
-    if c.size == 1:
-        half = 0.5 * (abs(c[0]) or 1.0) * 0.1
-        return np.array([c[0] - half, c[0] + half])
-    mid = 0.5 * (c[1:] + c[:-1])
-    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
-
-
-def regime_map_figure(rmap: RegimeMap):
-    """The map as a matplotlib Figure: regimes (period N written in each cell) and the exponent [1/s]."""
-    from matplotlib.colors import ListedColormap, SymLogNorm
-    from matplotlib.figure import Figure
-
-    plan = rmap.plan
-    labels = rmap.grid("regime")
-    order = sorted({str(v) for v in labels.ravel()}, key=_label_order)
-    colours = [_colour(label) for label in order]
-    codes = np.vectorize(order.index)(labels)
-    speeds_kmh = np.array([m_s_to_kmh(v) for v in plan.speeds_m_s])
-    values = np.array(plan.axis.values)
-    x, y = _edges(speeds_kmh), _edges(values)
-    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
-    ax_r, ax_m = fig.subplots(1, 2)
-    ax_r.pcolormesh(x, y, codes, cmap=ListedColormap(colours), vmin=-0.5, vmax=len(order) - 0.5,
-                    edgecolors="0.85", linewidth=0.5)  # fmt: skip
-    for (i, j), label in np.ndenumerate(labels):
-        text = label.removeprefix("period-") if label.startswith("period-") else SHORT_LABELS.get(label, "?")
-        ax_r.text(speeds_kmh[j], values[i], text, ha="center", va="center", fontsize=8)
-    handles = [_patch(c, lab) for c, lab in zip(colours, order, strict=True)]
-    ax_r.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
-    ax_r.set_title(f"regime ({plan.engine}, {plan.model}, {plan.kinematics})")
-    mle = np.ma.masked_invalid(rmap.grid("mle_per_s").astype(float))
-    bound = float(np.max(np.abs(mle))) if mle.count() else 1.0
-    # symmetric-log: a chaotic +10 1/s beside periodic -0.2 1/s leaves both readable
-    norm = SymLogNorm(linthresh=MLE_LINEAR_BAND_PER_S, vmin=-(bound or 1.0), vmax=bound or 1.0)
-    mesh = ax_m.pcolormesh(x, y, mle, cmap="RdBu_r", norm=norm, edgecolors="0.85", linewidth=0.5)
-    fig.colorbar(mesh, ax=ax_m, label="largest Lyapunov exponent [1/s]")
-    ax_m.set_title("largest Lyapunov exponent (Benettin, from the settled state)")
-    for ax in (ax_r, ax_m):
-        ax.set_xlabel("speed [km/h]")
-        ax.set_ylabel(f"{plan.axis.key} [SI]")
-    return fig
-
-
-def _label_order(label: str) -> tuple[int, int]:
-    if label.startswith("period-"):
-        return 0, int(label.removeprefix("period-"))
-    return 1, [QUASI_PERIODIC, CHAOTIC, UNRESOLVED, BLOWUP, MISSING].index(label) if label in REGIME_COLOURS else 9
-
-
-def _colour(label: str) -> str:
-    if label.startswith("period-"):
-        n = int(label.removeprefix("period-"))
-        return PERIOD_COLOURS[min(n, len(PERIOD_COLOURS)) - 1]
-    return REGIME_COLOURS.get(label, REGIME_COLOURS[UNRESOLVED])
-
-
-def _patch(colour: str, label: str):
-    from matplotlib.patches import Patch
-
-    return Patch(facecolor=colour, edgecolor="0.5", label=label)
 
 
 # -- the command -------------------------------------------------------------------------------------------
@@ -217,7 +136,7 @@ def _cmd_regime_map(args: argparse.Namespace) -> int:
                                progress=not args.no_progress, desc="regime map")  # fmt: skip
         rmap = collect_regime_map(store, plan)
         write_regime_map_csv(out / CSV_NAME, rmap)
-        atomic_write_bytes(out / PNG_NAME, _png(rmap))
+        atomic_write_bytes(out / PNG_NAME, regime_map_png(rmap))
     n_missing = rmap.counts().get(MISSING, 0)  # cells whose entries vanished from the store during the run
     out_dir.finish([out / CSV_NAME, out / PNG_NAME, out / RESULTS_DIR],
                    complete=not report.interrupted and not n_missing)
@@ -240,12 +159,6 @@ def _cmd_regime_map(args: argparse.Namespace) -> int:
               "rerun the same command to compute them", file=sys.stderr)
         return 1
     return 1 if report.has_failures else 0
-
-
-def _png(rmap: RegimeMap) -> bytes:
-    from reports.figures import figure_png
-
-    return figure_png(regime_map_figure(rmap))
 
 
 def register(subparsers: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]) -> None:

@@ -24,7 +24,7 @@ import importlib.metadata
 import math
 import multiprocessing
 import platform
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
@@ -55,6 +55,7 @@ from comparison.study.metrics import (
     MLE_SIGMAS,
     MODELLING_TOL,
     NOT_APPLICABLE,
+    PASS,
     Metric,
     _fmt_brackets,
     bifurcation_brackets,
@@ -82,6 +83,7 @@ DATA_DIR = "data"
 MM = MM_PER_M
 
 SECTIONS = (
+    ("summary", "The answer"),
     ("verdict", "Verdict matrix"),
     ("provenance", "Provenance"),
     ("claims", "The paper's claims and what this study finds"),
@@ -113,6 +115,8 @@ th{background:#f0f0f0}
 .reproduced{background:#d7f0d7}.not-reproduced{background:#f6cccc}.not-evaluated{background:#eeeeee}
 .note{font-size:.9em;color:#444}
 nav ol{columns:2;font-size:.95em}
+#summary table{font-size:.9em}#summary h2{margin-top:.6em}
+details>summary{cursor:pointer;font-weight:600;margin:6px 0}
 @media (max-width:600px){nav ol{columns:1}body{padding:0 6px}table{font-size:.75em}}
 """
 
@@ -201,6 +205,20 @@ class Figures:
                 f'<figcaption class="note">{esc(caption)} Data: <code>data/{esc(name)}.csv</code>.'
                 "</figcaption></figure>")
 
+    def add_drawn(self, name: str, draw: Callable[..., bytes], args: tuple, write_csv: Callable[[Path], object],
+                  caption: str) -> str:
+        """:meth:`add` for a figure that is not a panel grid: ``draw(*args)`` gives its PNG (module-level, so a
+        worker process can run it), ``write_csv(path)`` its data."""
+        data = self.out / DATA_DIR
+        data.mkdir(parents=True, exist_ok=True)
+        write_csv(data / f"{name}.csv")
+        self.csv_files.append(f"{DATA_DIR}/{name}.csv")
+        token = f"@@figure-{len(self.pending)}@@"
+        self.pending[token] = self.pool.submit(draw, *args) if self.pool else draw(*args)
+        return (f'<figure id="fig-{esc(name)}"><img alt="{esc(caption)}" src="data:image/png;base64,{token}">'
+                f'<figcaption class="note">{esc(caption)} Data: <code>data/{esc(name)}.csv</code>.'
+                "</figcaption></figure>")
+
     def embed(self, html: str) -> str:
         """``html`` with every placeholder replaced by its base64 PNG."""
         for token, png in self.pending.items():
@@ -250,6 +268,7 @@ def _render(
     metrics = compute_metrics(plan, store)
     write_metrics_csv(out / METRICS_CSV, metrics)
     parts = [
+        _summary_section(metrics),
         _verdict_section(metrics, plan.config),
         _provenance_section(plan, store, study_wall_s),
         _claims_section(paper_claims(plan, store)),
@@ -259,7 +278,7 @@ def _render(
         _half_quarter_section(plan, store, figs),
         _settling_section(plan, store, figs),
         _nonlinear_section(plan, store, figs, metrics),
-        _section("regime-maps", regime_maps_body(plan, store, figs.add)),
+        _section("regime-maps", regime_maps_body(plan, store, figs.add_drawn)),
         _section("full", full_body(plan, store, metrics, figs.add, num, td, table)),
         _section("ride", ride_body(plan, store, metrics, figs.add, num, td, table)),
         _metrics_section(metrics, _fd_steps_body(plan, store)),
@@ -276,8 +295,9 @@ def _render(
         f"from a stored task result; numbers are rounded to {SIG_DIGITS} significant digits (exact values in each "
         f"cell's <code>data-value</code> and in the CSV files). Displacements in mm and pitch in mrad relative to "
         f"static equilibrium; speeds in km/h; exponents in 1/s.</p>"
-        f'<nav id="toc"><h2>Contents</h2><ol>{toc}</ol></nav>'
-        + "".join(parts)
+        + parts[0]
+        + f'<nav id="toc"><h2>Contents</h2><ol>{toc}</ol></nav>'
+        + "".join(parts[1:])
         + "</body></html>"
     )
     path = atomic_write_text(out / INDEX_HTML, figs.embed(doc))
@@ -316,6 +336,60 @@ def _not_planned(config, case: str, analysis: str) -> str:
     if config.is_random(case) and analysis in PERIODIC_ANALYSES:
         return "no period on random track"
     return "not planned for this case"
+
+#: Rows of the worst metrics shown above a folded full table.
+WORST_ROWS = 12
+#: Where a finding's analysis is shown in full (the metrics section for the rest).
+ANALYSIS_SECTIONS = {"statistics": "nonlinear", "psd": "ride", "criteria": "ride", "reduction": "full"}
+
+
+def _ratio(m: Metric) -> float:
+    """A metric's value as a multiple of its tolerance (NaN where either is not finite)."""
+    if not (math.isfinite(m.value) and math.isfinite(m.tolerance)):
+        return math.nan
+    return m.value / m.tolerance if m.tolerance > 0 else (0.0 if m.value == 0 else math.inf)
+
+
+def _summary_section(metrics: list[Metric]) -> str:
+    """The study's answer on the first screen: per comparison and model kind, metrics passed, the worst margin,
+    and every finding (a cell that is not PASS or N/A), each linked to where it is shown."""
+    groups: dict[tuple[str, str], list[Metric]] = {}
+    for m in metrics:
+        groups.setdefault((m.comparison, m.model), []).append(m)
+    cells = verdict_matrix(metrics)
+    rows = []
+    for (comp, model), ms in sorted(groups.items(), key=lambda g: (list(COMPARISON_LABELS).index(g[0][0])
+                                                                   if g[0][0] in COMPARISON_LABELS else 99, g[0])):
+        tested = [m for m in ms if m.verdict != NOT_APPLICABLE]
+        n_pass = sum(m.verdict == PASS for m in tested)
+        ratios = [(r, m) for m in tested if math.isfinite(r := _ratio(m))]
+        worst = max(ratios, key=lambda rm: rm[0], default=None)
+        if worst is None:
+            margin = td("-")
+        else:
+            r, m = worst
+            where = f"{m.case}, {m.analysis}" + ("" if math.isnan(m.speed_kmh) else f", {m.speed_kmh:g} km/h")
+            margin = td(f"{fmt(r, 2)} x tol ({where})", "pass" if r <= 1 else "fail")
+        findings = sorted({(c.case, c.analysis, c.verdict) for c in cells
+                           if (c.comparison, c.model) == (comp, model) and c.verdict not in (PASS, NOT_APPLICABLE)})
+        links = ", ".join(
+            f'<a href="#{ANALYSIS_SECTIONS.get(a, "verdict")}">{esc(case)} {esc(a)}: '
+            f'{esc(VERDICT_LABELS.get(v, v.upper()))}</a>' for case, a, v in findings
+        ) or "none"
+        verdict = "pass" if n_pass == len(tested) else "fail"
+        rows.append(td(COMPARISON_LABELS.get(comp, comp)) + td(model)
+                    + td(f"{n_pass}/{len(tested)} pass" + (f" ({len(ms) - len(tested)} N/A)" if len(ms) > len(tested)
+                                                             else ""), verdict)
+                    + margin + f"<td>{links}</td>")
+    n_engine = [m for m in metrics if m.comparison == "engine" and m.verdict != NOT_APPLICABLE]
+    headline = (f"Engine error: {sum(m.verdict == PASS for m in n_engine)} of {len(n_engine)} engine-vs-reference "
+                "metrics pass" if n_engine else "No engine-vs-reference metric in this study")
+    body = (f"<p><b>{esc(headline)}.</b> Per comparison and model kind: metrics passed, the worst value as a "
+            "multiple of its tolerance, and each finding (a verdict-matrix cell that is not PASS or N/A), linked to "
+            'where it is shown; <a href="#verdict-matrix">the verdict matrix</a> has every cell.</p>'
+            + table(["comparison", "model", "metrics", "worst margin", "findings"], rows, attrs=' id="summary-table"'))
+    return _section("summary", body)
+
 
 #: How a verdict reads in the report (others: upper case).
 VERDICT_LABELS = {EXCEEDS: "EXCEEDS THE SMALL-ANGLE BOUND"}
@@ -1042,20 +1116,28 @@ def _metrics_section(metrics: list[Metric], fd_steps_body: str = "") -> str:
     tol_rows.append(td("mle") + td(f"{MLE_SIGMAS:g} sigma + {MLE_FLOOR_PER_S:g} 1/s")
                     + td(f"{MLE_SIGMAS:g} sigma + {MLE_FLOOR_PER_S:g} 1/s"))
     tol_rows.append(td("regime, bifurcation_speeds") + td("exact agreement") + td("exact agreement"))
-    rows = []
-    for m in metrics:
-        rows.append(td(m.case) + td(m.model) + td(m.comparison) + td(m.analysis) + td(m.name)
-                    + td("" if math.isnan(m.speed_kmh) else f"{m.speed_kmh:g}") + num(m.value) + num(m.tolerance)
-                    + td(m.unit) + f'<td class="{m.verdict.replace("/", "")}">'
-                    f'{esc(VERDICT_LABELS.get(m.verdict, m.verdict.upper()))}</td>'
-                    + td(m.detail))
+    def row(m: Metric) -> str:
+        return (td(m.case) + td(m.model) + td(m.comparison) + td(m.analysis) + td(m.name)
+                + td("" if math.isnan(m.speed_kmh) else f"{m.speed_kmh:g}") + num(m.value) + num(m.tolerance)
+                + td(m.unit) + f'<td class="{m.verdict.replace("/", "")}">'
+                f'{esc(VERDICT_LABELS.get(m.verdict, m.verdict.upper()))}</td>'
+                + td(m.detail))
+
+    header = ["case", "model", "comparison", "analysis", "metric", "speed [km/h]", "value", "tolerance", "unit",
+              "verdict", "detail"]
+    # the worst first: largest multiple of the tolerance (a NaN ratio, e.g. a MISSING metric, counts as worst)
+    ranked = sorted(metrics, key=lambda m: -(_ratio(m) if math.isfinite(_ratio(m)) else math.inf)
+                    if m.verdict != NOT_APPLICABLE else 0.0)
+    rows = [row(m) for m in metrics]
     body = ("<h3>Tolerances</h3><p>Engine: Exudyn vs reference/exact. Modelling: reference/exact vs reference/paper. "
             "Sources are stated in <code>comparison/study/metrics.py</code>.</p>"
             + table(["analysis", "engine tolerance", "modelling tolerance"], tol_rows)
             + fd_steps_body
-            + "<h3>Every metric</h3>"
-            + table(["case", "model", "comparison", "analysis", "metric", "speed [km/h]", "value", "tolerance", "unit",
-                     "verdict", "detail"], rows, attrs=' id="metrics-table"'))
+            + f"<h3>The {min(WORST_ROWS, len(metrics))} worst metrics</h3>"
+            + table(header, [row(m) for m in ranked[:WORST_ROWS]], attrs=' id="worst-metrics"')
+            + f"<details><summary>Every metric ({len(metrics)} rows)</summary>"
+            + table(header, rows, attrs=' id="metrics-table"')
+            + "</details>")
     return _section("metrics", body)
 
 

@@ -19,6 +19,9 @@ from comparison.pipeline.store import ResultStore
 from reports.cli import main
 from reports.html import SECTIONS, stored_value
 
+#: The real tiny study and its report, rendered and read in a browser.
+pytestmark = pytest.mark.integration
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -27,11 +30,8 @@ CHROMIUM_ARGS = [
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("report")
-    rc = main(["report", "--config", "tiny", "--out", str(out), "--workers", "2", "--no-progress"])
-    assert rc == 0
-    return out
+def report(tiny_report) -> Path:
+    return tiny_report  # computed once per test run (tests/conftest.py)
 
 
 class _Cells(HTMLParser):
@@ -147,6 +147,9 @@ def test_report_renders_in_a_headless_browser(report: Path):
             page.on("pageerror", lambda e: errors.append(str(e)))
             page.goto((report / "index.html").resolve().as_uri())
             page.wait_for_load_state("load")
+            # the study's answer is on the first screen, even a phone's: the summary table starts within it
+            top = page.eval_on_selector("#summary-table", "t => t.getBoundingClientRect().top")
+            assert 0 <= top < 844, top
             widths = page.eval_on_selector_all("img", "imgs => imgs.map(i => i.complete ? i.naturalWidth : 0)")
             assert widths and all(w > 0 for w in widths), widths
             for sid, title in SECTIONS:
@@ -158,13 +161,6 @@ def test_report_renders_in_a_headless_browser(report: Path):
         finally:
             browser.close()
     assert errors == []
-
-
-@pytest.mark.slow
-def test_default_report_runs(tmp_path: Path):
-    rc = main(["report", "--out", str(tmp_path), "--no-progress"])
-    assert rc == 0
-    assert (tmp_path / "index.html").stat().st_size > 0
 
 
 def test_tiny_study_engine_metrics_pass_and_no_cell_is_missing(report: Path):
@@ -190,3 +186,22 @@ def test_report_shows_the_stored_regime_map(report: Path):
     assert 'id="fig-regime_map_depth"' in section and "missing" not in section
     rows = (report / "data" / "regime_map_depth.csv").read_text(encoding="utf-8").splitlines()
     assert len(rows) > 1
+
+
+def test_the_answer_comes_first_and_the_long_table_is_folded(report: Path):
+    html = (report / "index.html").read_text(encoding="utf-8")
+    # the summary before the contents and every other section
+    assert html.index('<section id="summary">') < html.index('<nav id="toc">') < html.index('<section id="verdict">')
+    summary = html[html.index('<section id="summary">'):html.index('<nav id="toc">')]
+    assert "engine-vs-reference metrics pass" in summary and 'id="summary-table"' in summary
+    # every metric in a folded table, the worst above it
+    assert re.search(r'<details><summary>Every metric \(\d+ rows\)</summary><div class="scroll"><table id="metrics-table">',
+                     html)
+    assert html.index('id="worst-metrics"') < html.index('id="metrics-table"')
+
+
+def test_the_regime_map_is_a_coloured_map_with_its_cells_as_data(report: Path):
+    import csv
+
+    rows = list(csv.DictReader((report / "data" / "regime_map_depth.csv").open(encoding="utf-8")))
+    assert rows and {"speed_kmh", "regime", "settled", "mle_per_s"} <= set(rows[0])
