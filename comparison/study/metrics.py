@@ -53,6 +53,11 @@ from wagon.model import dof_names
 
 # -- tolerances (value <= tolerance passes) -------------------------------------------------------
 
+#: Relative difference of two engines' states at the start of a run [of range]: they agree to 1e-13-1e-12 of the
+#: range on periodic runs (the full wagon's 5 s runs to 3e-13); a chaotic motion amplifies it at its MLE, so two
+#: such runs are comparable point by point up to ln(tol / this) / MLE.
+CHAOTIC_INITIAL_DIFFERENCE = 1.0e-12
+
 #: Engine tolerances. Both engines integrate the same equations with RK4 at the same step
 #: (h <= 1e-4 s dividing T); the cross-validation of mbs_models found agreement to ~5e-12 of the
 #: range over 20 s. 1e-6 allows round-off amplified over the longer runs here (up to ~100 s) while
@@ -370,11 +375,34 @@ def _metrics_one(
         a = signals_of(load(store, plan.find(case, model, test, "signals", p.speed_kmh)))
         b = signals_of(load(store, p))
         value = nan
+        tol = _tol(comparison, "time_history")
+        # two engines of the same equations start a round-off apart; other comparisons differ by their model
+        chaotic = regime_for(plan, store, case, model, base, p.speed_kmh) if comparison == "engine" else None
+        if chaotic is not None and chaotic.regime == "chaotic" and chaotic.mle_per_s > 0.0:
+            # two runs that agree to round-off part at the MLE: point by point they are comparable only up to the
+            # predictability horizon, after which the attractor statistics compare them
+            horizon = math.log(tol / CHAOTIC_INITIAL_DIFFERENCE) / chaotic.mle_per_s
+            if a is not None and b is not None and a.y.shape == b.y.shape and a.t.size and a.t[0] < horizon:
+                keep = a.t < horizon
+                qa, qb = a.y[keep, : len(names)], b.y[keep, : len(names)]
+                value = relative_max_difference(qa, qb, peak_to_peak(b.y[:, : len(names)]))
+                add("time_history", f"max_t |dq| / range(q), all coordinates, t < {horizon:.3g} s (the "
+                    "predictability horizon)", p.speed_kmh, value, tol, "of range",
+                    f"{base.label} is chaotic (MLE {chaotic.mle_per_s:.3g} 1/s): compared up to ln(tol / "
+                    f"{CHAOTIC_INITIAL_DIFFERENCE:g}) / MLE = {horizon:.3g} s")
+                continue
+            start = f"starts at {a.t[0]:.3g} s" if a is not None and a.t.size else "is absent"
+            rows.append(Metric(case, model, comparison, "time_history", "max_t |dq| / range(q) (chaotic: not "
+                               "comparable point by point)", p.speed_kmh, nan, math.inf, "of range", NOT_APPLICABLE,
+                               f"{base.label} is chaotic (MLE {chaotic.mle_per_s:.3g} 1/s): its predictability "
+                               f"horizon ln(tol / {CHAOTIC_INITIAL_DIFFERENCE:g}) / MLE is {horizon:.3g} s and the "
+                               f"record {start}; the attractor statistics compare the motion instead",
+                               test.label, base.label))
+            continue
         if a is not None and b is not None and a.y.shape == b.y.shape:
             qa, qb = a.y[:, : len(names)], b.y[:, : len(names)]
             value = relative_max_difference(qa, qb, peak_to_peak(qb))
-        add("time_history", "max_t |dq| / range(q), all coordinates", p.speed_kmh, value,
-            _tol(comparison, "time_history"), "of range")
+        add("time_history", "max_t |dq| / range(q), all coordinates", p.speed_kmh, value, tol, "of range")
 
     # Poincare sets (short-transient brute force) and regimes
     for p in plan.select(case=case, model=model, variant=test, role="bf_short"):
