@@ -144,6 +144,7 @@ def _cmd_regime_map(args: argparse.Namespace) -> int:
         if issubclass(w.category, CorruptEntryWarning):
             print(f"warning: {w.message}", file=sys.stderr)
     counts = ", ".join(f"{n} {label}" for label, n in rmap.counts().items())
+    counts += " (concluded by " + ", ".join(f"{route}: {n}" for route, n in rmap.route_counts().items()) + ")"
     n_unsettled = int(np.sum(~rmap.grid("settled").astype(bool)))
     print(
         f"regime map {choice.engine}/{choice.model}/{choice.kinematics} {speeds_kmh[0]:g}..{speeds_kmh[-1]:g} km/h "

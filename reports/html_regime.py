@@ -151,6 +151,9 @@ def regime_maps_body(plan: StudyPlan, store: ResultStore, add_drawn: Callable[..
         rows = "".join(f"<tr><td>{esc(label)}</td><td>{n}</td></tr>" for label, n in rmap.counts().items())
         body += (f'<table class="regime-counts"><thead><tr><th>regime</th><th>cells</th></tr></thead>'
                  f"<tbody>{rows}</tbody></table>")
+        rows = "".join(f"<tr><td>{esc(route)}</td><td>{n}</td></tr>" for route, n in rmap.route_counts().items())
+        body += ('<table class="regime-routes"><thead><tr><th>concluded by</th><th>cells</th></tr></thead>'
+                 f"<tbody>{rows}</tbody></table>")
         mle = rmap.grid("mle_per_s")
         finite = mle[np.isfinite(mle)]
         body += (

@@ -45,16 +45,17 @@ def _plan(settings=TINY):
     )
 
 
-def test_the_plan_is_a_grid_of_cells_each_a_brute_force_and_its_seeded_exponent():
+def test_the_plan_is_a_grid_of_cells_each_a_brute_force_and_its_seeded_exponent_and_shooting():
     plan = _plan()
     assert plan.shape == (2, 2) and plan.speeds_m_s == tuple(sorted(SPEEDS_M_S))
     assert AXIS.values == (0.005, 0.04)
     tasks = plan.tasks()
-    assert len(tasks) == 8 and len({t.key for t in tasks}) == 8
+    assert len(tasks) == 12 and len({t.key for t in tasks}) == 12
     for cell in plan.cells:
         assert cell.bifurcation.params.track.irregularity_depth_m == cell.value
         assert cell.bifurcation.settings.mode == "settled"
         assert cell.lyapunov.seed_from == cell.bifurcation.key  # the exponent starts from the settled state
+        assert cell.orbit.seed_from == cell.bifurcation.key  # and the shooting from where the capped run stopped
         assert (cell.value, cell.speed_m_s) == (AXIS.values[cell.i_value], plan.speeds_m_s[cell.j_speed])
     # the same plan again (as a report would make it) names the same tasks
     assert [t.key for t in _plan().tasks()] == [t.key for t in tasks]
@@ -73,7 +74,7 @@ def test_a_map_is_read_back_from_the_store_missing_cells_first(tmp_path):
     empty = collect_regime_map(store, plan)
     assert set(empty.grid("regime").ravel()) == {MISSING}
     report = run_tasks(plan.tasks(), store, workers=1, progress=False)
-    assert report.n_computed == 8 and not report.has_failures
+    assert report.n_computed == 12 and not report.has_failures
     rmap = collect_regime_map(store, plan)
     assert rmap.grid("regime").shape == (2, 2)
     assert MISSING not in rmap.grid("regime")
@@ -89,7 +90,7 @@ def test_a_map_is_read_back_from_the_store_missing_cells_first(tmp_path):
     assert [r["regime"] for r in read] == [p.regime for p in rmap.points]
     # resumable: a rerun computes nothing
     again = run_tasks(plan.tasks(), store, workers=1, progress=False)
-    assert (again.n_reused, again.n_computed) == (8, 0)
+    assert (again.n_reused, again.n_computed) == (12, 0)
 
 
 def test_regime_labels():
@@ -110,12 +111,12 @@ def test_the_command_writes_the_map_and_resumes(tmp_path, capsys):
     out = tmp_path / "map"
     assert cli.main(_argv(out, "--workers", "1")) == 0
     first = capsys.readouterr().out
-    assert "8 computed" in first
+    assert "12 computed" in first
     assert (out / PNG_NAME).read_bytes().startswith(b"\x89PNG")
     with open(out / CSV_NAME, newline="") as f:
         assert len(list(csv.DictReader(f))) == 4
     assert cli.main(_argv(out, "--workers", "1")) == 0
-    assert "0 computed, 8 reused" in capsys.readouterr().out
+    assert "0 computed, 12 reused" in capsys.readouterr().out
 
 
 @pytest.mark.integration
@@ -124,7 +125,7 @@ def test_the_command_runs_on_a_dask_local_cluster(tmp_path, capsys):
     local, dask = tmp_path / "local", tmp_path / "dask"
     assert cli.main(_argv(local, "--workers", "1")) == 0
     assert cli.main(_argv(dask, "--executor", "dask", "--workers", "2")) == 0
-    assert "on dask: done: 8 tasks, 8 computed" in capsys.readouterr().out
+    assert "on dask: done: 12 tasks, 12 computed" in capsys.readouterr().out
     assert (dask / CSV_NAME).read_text() == (local / CSV_NAME).read_text()
 
 
@@ -208,3 +209,32 @@ def test_a_blown_up_cell_is_labelled_blowup_not_unresolved(tmp_path):
                          result=point.to_dict(), end_state=None, seed_used=False, wall_s=0.1,
                          started_utc="2026-01-01T00:00:00Z"))
     assert [p.regime for p in collect_regime_map(store, plan).points] == [BLOWUP]
+
+
+@pytest.mark.integration
+def test_a_slow_settling_cell_is_concluded_by_shooting_and_a_chaotic_one_is_not(tmp_path):
+    """The empty wagon with the paper's car-body pitch inertia decays onto its period-1 orbit at |mu| = 0.9991:
+    capped at 40 periods, the brute force has not settled and read 'unresolved'; shooting from where it stopped
+    finds the stable orbit and the capped run in its linear neighbourhood. At 170 km/h on the large irregularity
+    (chaotic) no route concludes a period."""
+    from comparison.study.regime_map import ROUTE_BRUTE_FORCE, ROUTE_SHOOTING
+
+    capped = RegimeMapSettings(dataclasses.replace(DEFAULT_BIFURCATION, transient_periods=20, max_transient_periods=40,
+                                                   n_samples=16),
+                               dataclasses.replace(DEFAULT_LYAPUNOV, n_periods=100))
+    slow = load_preset("empty-wagon").replace({"carbody.pitch_inertia_kg_m2": 9.84e7})
+    plan = plan_regime_map([kmh_to_m_s(160.0), kmh_to_m_s(190.0)], VaryAxis("track.irregularity_depth_m", (0.0112,)),
+                           engine="reference", model="quarter", kinematics="paper", params=slow, settings=capped)
+    store = ResultStore(tmp_path / "slow")
+    assert not run_tasks(plan.tasks(), store, workers=1, progress=False).has_failures
+    rmap = collect_regime_map(store, plan)
+    assert [(p.regime, p.route, p.settled) for p in rmap.points] == [("period-1", ROUTE_SHOOTING, False)] * 2
+    assert rmap.route_counts()[ROUTE_SHOOTING] == 2
+    chaotic = plan_regime_map([kmh_to_m_s(170.0)], VaryAxis("track.irregularity_depth_m", (0.03,)),
+                              engine="reference", model="quarter", kinematics="paper",
+                              params=load_preset("empty-wagon-large-irregularity"), settings=capped)
+    store = ResultStore(tmp_path / "chaotic")
+    assert not run_tasks(chaotic.tasks(), store, workers=1, progress=False).has_failures  # "no orbit" is no failure
+    [point] = collect_regime_map(store, chaotic).points
+    assert point.route != ROUTE_SHOOTING and not point.regime.startswith("period-")
+    assert point.route == (ROUTE_BRUTE_FORCE if point.regime == "chaotic" else "none")

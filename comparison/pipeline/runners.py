@@ -237,6 +237,20 @@ def run_orbit(task: Task, seed: np.ndarray | None) -> TaskOutput:
     return TaskOutput(point, orbit.poincare_state if profile.status.ok else None)
 
 
+def run_orbit_probe(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """:func:`run_orbit` for a question whose "no" is an answer: is there an orbit near the seed?
+
+    The regime map's shooting route (comparison/study/regime_map.py) shoots from where a capped run stopped;
+    at a chaotic or quasi-periodic cell Newton finds nothing, which concludes nothing and is no failure of the
+    map. So a shooting that finds no orbit is stored as a success whose orbit is not converged, with the reason.
+    """
+    out = run_orbit(task, seed)
+    point = out.result
+    if point.status.ok:
+        return out
+    return TaskOutput(dataclasses.replace(point, status=Status.SUCCESS, message=f"no orbit: {point.message}"), None)
+
+
 #: Lyapunov methods a task can ask for -> the ``LyapunovResult.method`` label they produce.
 LYAPUNOV_METHODS = {"benettin": "benettin", "tangent": "tangent-qr", "floquet": "floquet"}
 

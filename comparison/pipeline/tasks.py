@@ -57,7 +57,7 @@ ANALYSES: dict[str, str] = {
     name: f"comparison.pipeline.runners:run_{name}"
     for name in (
         "bifurcation", "orbit", "lyapunov", "locate", "static_modes", "signals", "rosenstein", "settling", "invariants",
-        "fd_steps", "ride",
+        "fd_steps", "ride", "orbit_probe",
     )
 }
 

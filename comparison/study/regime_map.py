@@ -18,9 +18,15 @@ Each cell (speed ``v``, value ``p`` of one parameter ``section.key``) is two tas
    state: the exponent is measured on the motion whose Poincaré points were sampled, not on a fresh
    transient from static equilibrium (which the sweep's unseeded exponent is).
 
-The regime is :func:`comparison.dynamics.regimes.classify_brute_force` of the two (period-n from the clustered
-points; otherwise the exponent's sign: chaotic, quasi-periodic, or unresolved). Every cell starts from
-static equilibrium: the cells are independent, and a map runs as wide as the executor allows.
+3. a **period-1 orbit by shooting**, seeded by the same end state (Newton from where the capped run stopped).
+
+A cell is classified by the cheapest route that concludes, and the route is recorded (:data:`ROUTES`):
+:func:`comparison.dynamics.regimes.classify_brute_force` of the first two (period-n from the clustered points;
+otherwise the exponent's sign: chaotic or quasi-periodic); where that leaves it unresolved (a slow-settling
+transient: the leading multiplier near 1), the shooting concludes when Newton converged to a stable orbit and
+the sampled Poincaré points lie in its linear neighbourhood (its monodromy predicts each from the one before).
+``unresolved`` only where no route concludes. Every cell starts from static equilibrium: the cells are
+independent, and a map runs as wide as the executor allows.
 """
 
 from __future__ import annotations
@@ -34,7 +40,13 @@ from pathlib import Path
 import numpy as np
 
 from comparison.dynamics.results import LyapunovResult
-from comparison.pipeline.runners import BifurcationSettings, BruteForcePoint, LyapunovSettings
+from comparison.pipeline.runners import (
+    BifurcationSettings,
+    BruteForcePoint,
+    LyapunovSettings,
+    OrbitPoint,
+    OrbitSettings,
+)
 from comparison.pipeline.store import ResultStore, StoredEntry
 from comparison.pipeline.tasks import Task
 from wagon.files import atomic_open_text
@@ -74,12 +86,32 @@ BLOWUP = "blowup"
 MISSING = "missing"
 
 
+#: The shooting of a cell: seeded by the capped run's end state, so no seeding transient, long run or anchors of
+#: its own (a failed Newton leaves the cell to the other routes).
+DEFAULT_ORBIT = OrbitSettings(period_n=1, seed_transient_periods=1, long_transient_periods=0, max_anchors=0)
+
+#: Largest relative residual of the orbit's linearisation on the sampled points for the shooting route to conclude
+#: [-]. Measured on the empty wagon's quarter model (reference, 40-period cap): 1.3e-3 to 1.7e-2 where the capped
+#: run decays onto a stable orbit (100-190 km/h, the paper's car-body pitch inertia included), 12 and 82 where it
+#: is elsewhere (an unstable orbit at 170 km/h; a stable one beside the chaotic motion of the large irregularity at
+#: 190 km/h).
+LINEAR_NEIGHBOURHOOD_TOL = 0.1
+
+#: How a cell's regime was concluded (the ``route`` column): the brute force's clustering or the exponent's sign,
+#: the shooting from the capped run's end state, or nothing (unresolved, blow-up, missing).
+ROUTE_BRUTE_FORCE = "brute force and exponent"
+ROUTE_SHOOTING = "shooting from the capped run's end state"
+ROUTE_NONE = "none"
+ROUTES = (ROUTE_BRUTE_FORCE, ROUTE_SHOOTING, ROUTE_NONE)
+
+
 @dataclass(frozen=True)
 class RegimeMapSettings:
     """The analyses of every cell (module docstring)."""
 
     bifurcation: BifurcationSettings = DEFAULT_BIFURCATION
     lyapunov: LyapunovSettings = DEFAULT_LYAPUNOV
+    orbit: OrbitSettings = DEFAULT_ORBIT
 
 
 @dataclass(frozen=True)
@@ -106,8 +138,8 @@ class RegimeMapCell:
     value : float
         The varied parameter [SI].
     speed_m_s : float
-    bifurcation, lyapunov : Task
-        The settled brute force and the exponent seeded by its end state.
+    bifurcation, lyapunov, orbit : Task
+        The settled brute force, and the exponent and the period-1 shooting seeded by its end state.
     """
 
     i_value: int
@@ -116,6 +148,7 @@ class RegimeMapCell:
     speed_m_s: float
     bifurcation: Task
     lyapunov: Task
+    orbit: Task
 
 
 @dataclass(frozen=True)
@@ -135,8 +168,8 @@ class RegimeMapPlan:
         return len(self.axis.values), len(self.speeds_m_s)
 
     def tasks(self) -> list[Task]:
-        """Every task of the map, each brute force before the exponent it seeds."""
-        return [t for c in self.cells for t in (c.bifurcation, c.lyapunov)]
+        """Every task of the map, each brute force before the exponent and the shooting it seeds."""
+        return [t for c in self.cells for t in (c.bifurcation, c.lyapunov, c.orbit)]
 
 
 @dataclass(frozen=True)
@@ -193,7 +226,8 @@ def plan_regime_map(
                 analysis="bifurcation", settings=settings.bifurcation, solver=bifurcation_solver or solver, **common
             )
             lyap = Task(analysis="lyapunov", settings=settings.lyapunov, solver=solver, seed_from=bif.key, **common)
-            cells.append(RegimeMapCell(i, j, float(value), speed, bif, lyap))
+            orbit = Task(analysis="orbit_probe", settings=settings.orbit, solver=solver, seed_from=bif.key, **common)
+            cells.append(RegimeMapCell(i, j, float(value), speed, bif, lyap, orbit))
     return RegimeMapPlan(engine, model, kinematics, speeds, axis, settings, tuple(cells))
 
 
@@ -215,6 +249,8 @@ class RegimeMapPoint:
         Periods the brute force discarded (0 when it is not stored).
     status, message : str
         Of the brute-force entry (``"missing"`` when absent), else of the exponent's when that failed.
+    route : str
+        How the regime was concluded, one of :data:`ROUTES`.
     """
 
     value: float
@@ -227,6 +263,7 @@ class RegimeMapPoint:
     transient_periods: int
     status: str
     message: str
+    route: str = ROUTE_NONE
 
 
 @dataclass(frozen=True)
@@ -245,6 +282,13 @@ class RegimeMap:
         out: dict[str, int] = {}
         for p in self.points:
             out[p.regime] = out.get(p.regime, 0) + 1
+        return out
+
+    def route_counts(self) -> dict[str, int]:
+        """Cells per route that concluded them (:data:`ROUTES`, every route listed)."""
+        out = dict.fromkeys(ROUTES, 0)
+        for p in self.points:
+            out[p.route] += 1
         return out
 
 
@@ -281,13 +325,47 @@ def collect_regime_map(store: ResultStore, plan: RegimeMapPlan) -> RegimeMap:
         status, message = bif.status, bif.message or regime.message
         if bif.ok and lyap_entry is not None and not lyap_entry.ok:
             status, message = lyap_entry.status, f"exponent: {lyap_entry.message}"
-        label = BLOWUP if brute.status is Status.BLOWUP else regime_label(regime.regime, regime.period)
+        label, period = regime_label(regime.regime, regime.period), int(regime.period)
+        route = ROUTE_NONE if label == UNRESOLVED else ROUTE_BRUTE_FORCE
+        if brute.status is Status.BLOWUP:
+            label, period, route = BLOWUP, 0, ROUTE_NONE
+        elif label == UNRESOLVED:
+            shot = _approached_orbit(store.get(cell.orbit.key), brute)
+            if shot is not None:
+                label, period, route = f"period-{shot[0]}", shot[0], ROUTE_SHOOTING
+                message = shot[1]
         points.append(
-            RegimeMapPoint(regime=label, period=int(regime.period),
+            RegimeMapPoint(regime=label, period=period,
                            settled=bool(brute.settled), transient_periods=int(brute.transient_periods),
-                           status=status, message=message, **common)
+                           status=status, message=message, route=route, **common)
         )  # fmt: skip
     return RegimeMap(plan, tuple(points))
+
+
+def _approached_orbit(entry: StoredEntry | None, brute) -> tuple[int, str] | None:
+    """``(n, how)`` when the shooting found a stable period-n orbit and the capped run is in its linear neighbourhood.
+
+    The sampled Poincaré points' deviations from the orbit's section state, ``d_k``, must follow the orbit's
+    monodromy ``M``: ``max_k ||d_(k+n) - M d_k|| / ||d_k|| <= LINEAR_NEIGHBOURHOOD_TOL``. Then, every multiplier
+    being inside the unit circle, the distance shrinks by ``|mu|max`` per orbit, however slowly (a spiral of
+    ``|mu| = 0.9991`` does not visibly shrink over a few dozen samples, and is why the run did not settle). A
+    trajectory on another attractor (a torus, a chaotic set, a second orbit) does not follow ``M``.
+    """
+    if entry is None or not entry.ok or entry.result is None:
+        return None
+    orbit = OrbitPoint.from_dict(entry.result).orbit
+    n = int(orbit.period_n)
+    if not (orbit.converged and orbit.stable) or brute.samples.shape[0] <= n:
+        return None
+    d = brute.samples - orbit.poincare_state
+    size = np.maximum(np.linalg.norm(d[:-n], axis=1), np.finfo(float).tiny)
+    residual = float(np.max(np.linalg.norm(d[n:] - d[:-n] @ orbit.monodromy.T, axis=1) / size))
+    if not residual <= LINEAR_NEIGHBOURHOOD_TOL:
+        return None
+    mu = float(np.max(np.abs(orbit.multipliers)))
+    return n, (f"shooting from the capped run's end state: a stable period-{n} orbit (|mu|max {mu:.6f}) whose "
+               f"monodromy predicts the sampled points to {residual:.2g} of their distance from it "
+               f"(<= {LINEAR_NEIGHBOURHOOD_TOL:g}): the run decays onto it")
 
 
 def _lyapunov(entry: StoredEntry | None) -> LyapunovResult | None:
@@ -299,7 +377,7 @@ def _lyapunov(entry: StoredEntry | None) -> LyapunovResult | None:
 def csv_columns(axis_key: str) -> tuple[str, ...]:
     """Columns of the map's CSV: the varied parameter is named by its key (SI)."""
     return (
-        "speed_kmh", axis_key, "regime", "period", "mle_per_s", "mle_uncertainty_per_s", "settled",
+        "speed_kmh", axis_key, "regime", "period", "route", "mle_per_s", "mle_uncertainty_per_s", "settled",
         "transient_periods", "status", "message",
     )  # fmt: skip
 
@@ -321,6 +399,7 @@ def write_regime_map_csv(path: str | Path, rmap: RegimeMap) -> int:
                     key: repr(p.value),
                     "regime": p.regime,
                     "period": str(p.period) if p.period else "",
+                    "route": p.route,
                     "mle_per_s": _num(p.mle_per_s),
                     "mle_uncertainty_per_s": _num(p.mle_uncertainty_per_s),
                     "settled": "true" if p.settled else "false",
