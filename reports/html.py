@@ -56,6 +56,7 @@ from comparison.study.metrics import (
     MODELLING_TOL,
     NOT_APPLICABLE,
     PASS,
+    VERDICT_ORDER,
     Metric,
     _fmt_brackets,
     bifurcation_brackets,
@@ -369,17 +370,18 @@ def _summary_section(metrics: list[Metric]) -> str:
         else:
             r, m = worst
             where = f"{m.case}, {m.analysis}" + ("" if math.isnan(m.speed_kmh) else f", {m.speed_kmh:g} km/h")
-            margin = td(f"{fmt(r, 2)} x tol ({where})", "pass" if r <= 1 else "fail")
+            margin = td(f"{fmt(r, 2)} x tol ({where})", PASS if r <= 1 else m.verdict)
         findings = sorted({(c.case, c.analysis, c.verdict) for c in cells
                            if (c.comparison, c.model) == (comp, model) and c.verdict not in (PASS, NOT_APPLICABLE)})
         links = ", ".join(
             f'<a href="#{ANALYSIS_SECTIONS.get(a, "verdict")}">{esc(case)} {esc(a)}: '
             f'{esc(VERDICT_LABELS.get(v, v.upper()))}</a>' for case, a, v in findings
         ) or "none"
-        verdict = "pass" if n_pass == len(tested) else "fail"
+        # the group's worst verdict colours it: an EXCEEDS is a finding about the model, not a failure
+        verdict = next((v for v in VERDICT_ORDER if any(m.verdict == v for m in tested)), PASS)
         rows.append(td(COMPARISON_LABELS.get(comp, comp)) + td(model)
                     + td(f"{n_pass}/{len(tested)} pass" + (f" ({len(ms) - len(tested)} N/A)" if len(ms) > len(tested)
-                                                             else ""), verdict)
+                                                             else ""), verdict.replace("/", ""))
                     + margin + f"<td>{links}</td>")
     n_engine = [m for m in metrics if m.comparison == "engine" and m.verdict != NOT_APPLICABLE]
     headline = (f"Engine error: {sum(m.verdict == PASS for m in n_engine)} of {len(n_engine)} engine-vs-reference "

@@ -79,7 +79,8 @@ def regime_map_figure(rmap: RegimeMap):
             ax_r.add_patch(Rectangle((x[j], y[i]), x[j + 1] - x[j], y[i + 1] - y[i], fill=False, hatch="///",
                                      edgecolor="0.35", linewidth=0.0))
     handles = [_patch(c, lab) for c, lab in zip(colours, order, strict=True)]
-    handles.append(Patch(facecolor="white", edgecolor="0.35", hatch="///", label="not settled within the cap"))
+    if np.any(~settled & (labels != MISSING)):
+        handles.append(Patch(facecolor="white", edgecolor="0.35", hatch="///", label="not settled within the cap"))
     ax_r.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
     ax_r.set_title(f"regime ({plan.engine}, {plan.model}, {plan.kinematics})")
     mle = np.ma.masked_invalid(rmap.grid("mle_per_s").astype(float))
