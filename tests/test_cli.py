@@ -5,14 +5,9 @@ import subprocess
 import sys
 
 import pytest
+from cli_helpers import run_cli
 
 from reports import cli
-
-
-def run_cli(capsys, *argv):
-    code = cli.main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 @pytest.fixture

@@ -9,20 +9,12 @@ import math
 
 import numpy as np
 import pytest
+from cli_helpers import run_cli
 
 from comparison.pipeline.runners import BruteForcePoint
 from comparison.pipeline.store import ResultStore
 from reports import cli, cli_analyses
 from wagon.parameters import load_preset
-
-
-def run_cli(capsys, *argv):
-    code = cli.main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-
 
 SWEEP = ["sweep", "--out", "unused-dir"]
 

@@ -3,17 +3,12 @@
 import json
 
 import pytest
+from cli_helpers import run_cli
 
 from comparison.dynamics.criteria import FLOOR_POINT_NAMES, SPERLING_WELCH_TOLERANCE
-from reports import cli
 
 RANDOM = ["--set", "track.kind=random", "--set", "track.spectrum=fra-5", "--set", "track.seed=2"]
 
-
-def run_cli(capsys, *argv):
-    code = cli.main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def _ride(capsys, *argv):

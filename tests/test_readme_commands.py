@@ -109,7 +109,7 @@ def test_readme_command_runs(command, tmp_path, monkeypatch, capsys):
 def test_readme_report_runs(command, tmp_path, monkeypatch, capsys, tiny_report):
     """The documented report command, on the tiny study's folder computed once per run: it reuses every
     stored task and renders the report again (the study's computation is tests/test_report_html.py's)."""
-    out = getattr(cli.build_parser().parse_args(list(command)), "out")
+    out = cli.build_parser().parse_args(list(command)).out
     shutil.copytree(tiny_report, tmp_path / out)
     _run_and_check(list(command), tmp_path, monkeypatch, capsys)
 

@@ -13,22 +13,10 @@ import stat
 import threading
 
 import pytest
+from cli_helpers import one_error_line, run_cli
 
-from reports import cli
 from reports.cli_common import MAX_COUNT, MAX_OUTPUT_ROWS, SPEED_RESOLUTION_KMH
 from wagon.parameters import MAX_COSINE_WAVELENGTH_M, MAX_PARAMS_FILE_BYTES, ParameterError, load_params_file
-
-
-def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
-    code = cli.main(list(argv))
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def one_error_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
 
 
 def test_a_params_device_is_refused_without_reading_it(tmp_path):

@@ -17,6 +17,8 @@ import sys
 
 import numpy as np
 import pytest
+from cli_helpers import one_error_line as one_line
+from cli_helpers import run_cli
 
 from comparison.pipeline.registry import build_model
 from reference_ode.newton import newton
@@ -40,16 +42,6 @@ EXUDYN_NO_CONVERGENCE = ("--engine", "exudyn", "--set", "wheelset.rolling_radius
 NO_GRAVITY = ("--set", "environment.gravity_m_per_s2=0")
 
 
-def run_cli(capsys, *argv):
-    code = cli.main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-def one_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
 
 
 

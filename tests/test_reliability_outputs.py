@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from cli_helpers import one_error_line, run_cli
 
 from reports import cli
 
@@ -24,16 +25,6 @@ REPO = Path(__file__).resolve().parents[1]
 PREVIOUS = "a,b\n1,2\n"
 
 
-def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
-    code = cli.main(list(argv))
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def one_error_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
 
 
 def temp_files(folder: Path) -> list[str]:

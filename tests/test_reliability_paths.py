@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_helpers import one_error_line, run_cli
 
 from reports import cli
 from wagon.files import LOCK_NAME, FolderLock, OutputPathError, atomic_write_text, check_output_file
@@ -24,16 +25,6 @@ VICTIM = "a file outside the output folder\n"
 IS_ROOT = os.geteuid() == 0
 
 
-def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
-    code = cli.main(list(argv))
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def one_error_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
 
 
 @pytest.fixture

@@ -11,22 +11,10 @@ from __future__ import annotations
 import csv
 
 import pytest
+from cli_helpers import one_error_line, run_cli
 
-from reports import cli
 from wagon.parameters import load_preset
 from wagon.track import checked_track
-
-
-def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
-    code = cli.main(list(argv))
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def one_error_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    return lines[0]
 
 
 @pytest.mark.parametrize(

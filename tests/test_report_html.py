@@ -16,7 +16,6 @@ from pathlib import Path
 import pytest
 
 from comparison.pipeline.store import ResultStore
-from reports.cli import main
 from reports.html import SECTIONS, stored_value
 
 #: The real tiny study and its report, rendered and read in a browser.
@@ -195,8 +194,8 @@ def test_the_answer_comes_first_and_the_long_table_is_folded(report: Path):
     summary = html[html.index('<section id="summary">'):html.index('<nav id="toc">')]
     assert "engine-vs-reference metrics pass" in summary and 'id="summary-table"' in summary
     # every metric in a folded table, the worst above it
-    assert re.search(r'<details><summary>Every metric \(\d+ rows\)</summary><div class="scroll"><table id="metrics-table">',
-                     html)
+    folded = r'<details><summary>Every metric \(\d+ rows\)</summary><div class="scroll"><table id="metrics-table">'
+    assert re.search(folded, html)
     assert html.index('id="worst-metrics"') < html.index('id="metrics-table"')
 
 
