@@ -183,6 +183,7 @@ def test_report_shows_the_stored_regime_map(report: Path):
     section = section[: section.index("</section>")]
     # the tiny study's map: 2 depths x 1 speed, every cell computed (none missing), figure and data embedded
     assert 'id="fig-regime_map_depth"' in section and "missing" not in section
+    assert 'class="regime-routes"' in section  # how many cells each route concluded
     rows = (report / "data" / "regime_map_depth.csv").read_text(encoding="utf-8").splitlines()
     assert len(rows) > 1
 

@@ -183,7 +183,8 @@ def plan_study(config: StudyConfig) -> StudyPlan:
     for spec in c.regime_maps:
         rmap = regime_map_plan(c, spec)
         for cell in rmap.cells:
-            for role, task in (("regime_map_bf", cell.bifurcation), ("regime_map_lyap", cell.lyapunov)):
+            for role, task in (("regime_map_bf", cell.bifurcation), ("regime_map_lyap", cell.lyapunov),
+                               ("regime_map_orbit", cell.orbit)):
                 items.append(PlannedTask(spec.case, spec.model, REF_EXACT, role, m_s_to_kmh(cell.speed_m_s), task))
     return StudyPlan(c, tuple(items))
 
