@@ -163,7 +163,9 @@ def test_accelerations_of_a_failed_run_match_its_samples(case):
 SHARED = sorted({(m, k) for _, m, k in CASES if sum((m, k) == (mm, kk) for _, mm, kk in CASES) > 1})
 
 
-@pytest.mark.parametrize(("model", "kinematics"), SHARED, ids=lambda x: str(x))
+@pytest.mark.parametrize(("model", "kinematics"),
+                         [pytest.param(*c, marks=pytest.mark.integration) if c[0] == "full" else c for c in SHARED],
+                         ids=lambda x: str(x))
 def test_engines_agree_on_the_accelerations_of_the_same_run(model, kinematics):
     engines = [e for e, m, k in CASES if (m, k) == (model, kinematics)]
     runs = {}

@@ -76,6 +76,10 @@ def test_full_track_rails_from_the_parameters():
 import reference_ode  # noqa: E402
 from comparison.dynamics.orbits import shoot_orbit  # noqa: E402
 
+#: The full wagon's reference kernels (17 DOF, both kinematics, RK4, DOP853, tangent): their first
+#: compilation alone is over a minute, so the full model's own tests run in the integration tier.
+pytestmark = pytest.mark.integration
+
 KINEMATICS = ("paper", "exact")
 
 
@@ -137,7 +141,6 @@ def test_full_modes_contain_the_half_models_and_seven_roll_modes(kin):
         assert np.sum(shape[roll_rows] ** 2) >= (1 - 1e-12) * np.sum(shape**2), f
 
 
-@pytest.mark.integration
 @pytest.mark.parametrize("kin", KINEMATICS)
 def test_full_20_s_run_on_identical_rails_is_the_half_models_and_roll_stays_zero(kin):
     half, full = _models(kin)
