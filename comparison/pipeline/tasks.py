@@ -17,6 +17,7 @@ when the task is not seeded or its predecessor left no state).
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import enum
 import functools
@@ -100,9 +101,10 @@ def computing_sources() -> tuple[str, ...]:
 def code_version() -> str:
     """``"<package version>+<sha256 prefix of the result-computing sources>"``, computed once.
 
-    The hash covers the relative path and bytes of every ``*.py`` file under :func:`computing_sources`,
-    so any change to code that computes results invalidates stored results, and a change to the study's
-    configuration, its readers or the scheduler does not.
+    The hash covers the relative path and the code of every ``*.py`` file under :func:`computing_sources`
+    (:func:`code_fingerprint`: its syntax tree without docstrings; comments and layout never reach the
+    tree), so any change to code that computes results invalidates stored results, while a fixed comment
+    or docstring, a change to the study's configuration, its readers or the scheduler does not.
     """
     try:
         version = importlib.metadata.version(PACKAGE)
@@ -118,9 +120,26 @@ def code_version() -> str:
                 continue
             digest.update(path.relative_to(root).as_posix().encode())
             digest.update(b"\0")
-            digest.update(path.read_bytes())
+            digest.update(code_fingerprint(path.read_text(encoding="utf-8")).encode())
             digest.update(b"\0")
     return f"{version}+{digest.hexdigest()[:16]}"
+
+
+def code_fingerprint(source: str) -> str:
+    """What of a module's ``source`` can change a result: its syntax tree, docstrings removed.
+
+    ``ast`` drops comments and layout; a docstring is an expression statement of a string constant at
+    the head of a module, class or function body, and is removed (a body left empty gets ``pass``, so the
+    tree stays one of valid code). Line numbers are not dumped.
+    """
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree, include_attributes=False)
 
 
 def canonical(value: Any) -> Any:
