@@ -37,7 +37,7 @@ from reports.cli_common import (
     solver_parent,
 )
 from reports.outputs import output_file, tool_version
-from wagon.files import atomic_open_text
+from wagon.files import OutputPathError, atomic_open_text
 from wagon.model import ComputationError, contact_names, m_s_to_kmh, state_names
 from wagon.parameters import preset_names
 
@@ -211,6 +211,10 @@ def main(argv: list[str] | None = None) -> int:
     except ComputationError as exc:
         print(f"wagon-study {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    except OutputPathError as exc:
+        # an output replaced by a link or a device while the command ran (checked before it, refused at the write)
+        print(f"wagon-study {args.command}: error: out: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except BrokenPipeError:
         # the reader of stdout went away (``| head``): stop quietly, as a process killed by SIGPIPE does;
         # stdout goes to the null device so the interpreter's final flush cannot raise again

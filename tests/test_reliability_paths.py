@@ -201,3 +201,20 @@ def test_a_closed_pipe_ends_quietly():
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == cli.EXIT_BROKEN_PIPE
     assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+def test_an_output_replaced_by_a_link_while_the_command_runs_is_one_line(tmp_path, victim, capsys, monkeypatch):
+    """Checked before computing, the output is a plain new file; a link planted before the write is refused then."""
+    from reports import cli as cli_module
+
+    out = tmp_path / "t.csv"
+    real = cli_module.atomic_open_text
+
+    def plant_then_open(path, **kwargs):
+        Path(path).symlink_to(victim)  # as an attacker would, between the check and the write
+        return real(path, **kwargs)
+
+    monkeypatch.setattr(cli_module, "atomic_open_text", plant_then_open)
+    code, _, err = run_cli(capsys, "simulate", "--duration", "0.1", "--out", str(out))
+    assert code == 2 and "is a symbolic link" in one_error_line(err)
+    assert victim.read_text() == VICTIM
