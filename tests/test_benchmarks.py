@@ -62,12 +62,18 @@ def test_plain_python_baseline_rhs_equals_the_compiled_reference():
         np.testing.assert_allclose(rhs(t, y), expected, rtol=1e-9, atol=1e-9 * np.max(np.abs(expected)))
 
 
+#: Seconds after which the smoke run is taken to hang [s].
+SMOKE_HANG_BOUND_S = 1200
+
+
 @pytest.mark.slow
 def test_smoke_run_writes_table_and_json(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run(
         [sys.executable, "-m", "benchmarks", "--smoke", "--out", str(out)],
-        capture_output=True, text=True, timeout=240, check=False,
+        # a bound on a hang, not a timed assertion: the slow tier runs it beside the main job, where the smoke
+        # run took over the earlier 240 s (its workload 1 alone 108 s on cores shared with other work)
+        capture_output=True, text=True, timeout=SMOKE_HANG_BOUND_S, check=False,
     )
     assert proc.returncode == 0, proc.stderr
     header = proc.stdout.splitlines()[0].split()
