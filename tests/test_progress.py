@@ -23,9 +23,10 @@ PARAMS = load_preset("paper")
 ETA_FACTOR = 1.5
 
 
-#: The study's shape: (engine, model, analysis runs, seconds per prior unit). The prior (engine step cost x
-#: coordinates) is taken to be right to a factor of 2 between groups, and each task's cost is spread by
-#: +-50 % around its group's; three tasks of minutes (the full wagon's Exudyn orbits) among hundreds of a second.
+#: The study's shape: (engine, model, analysis runs, seconds per prior unit). The groups' seconds per prior unit
+#: (engine step cost x coordinates) span 0.1 to 2: the prior is 20x off for the full wagon's Exudyn tasks, as the
+#: real one is (Exudyn's full wagon costs 14 half wagons a step, its coordinates 1.7), and each task's cost is
+#: spread by +-50 % around its group's; three tasks of minutes among hundreds of a second.
 GROUPS = (
     ("exudyn", "full", 3, 2.0),
     ("exudyn", "half", 40, 0.25),
