@@ -104,14 +104,10 @@ class CostEstimator:
         units = sum(s[1] for s in self._sums.values())
         return seconds / units if units > 0.0 else None
 
-    def expected(self, task: Task, at_least_per_unit: float = 0.0) -> float:
-        """Expected wall time of ``task`` [s] (in prior units while nothing has been timed).
-
-        ``at_least_per_unit`` is a lower bound on the ratio [s per unit], e.g. what a task of the same
-        group still running has already spent.
-        """
+    def expected(self, task: Task) -> float:
+        """Expected wall time of ``task`` [s] (in prior units while nothing has been timed)."""
         ratio = self.seconds_per_unit(task)
-        return self._prior(task) * max(1.0 if ratio is None else ratio, at_least_per_unit)
+        return self._prior(task) * (1.0 if ratio is None else ratio)
 
 
 @dataclass(frozen=True)
