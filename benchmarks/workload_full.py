@@ -18,7 +18,7 @@ side by side mean anything on a shared machine):
   smoke run checks them): the reference's tangent period split into the right-hand side, the exact Jacobian's
   assembly and the product ``J Y`` per RK4 stage (compiled loops over the kernels' own functions), with
   cProfile's share of ``flow_tangent`` in the shooting; Exudyn's cost of a spring-damper on a kinematic-tree
-  marker against a rigid-body marker (:mod:`mbs_models.measure_tree`), with what the full wagon's 16 tree
+  marker against a rigid-body marker (:mod:`benchmarks.exudyn_tree_marker`), with what the full wagon's 16 tree
   markers predict for its step.
 
 At the smoke scale the Exudyn shooting is cut to one Newton iteration (``max_iter=1``, no relaxation) at
@@ -337,8 +337,8 @@ def _tangent_profile_row(size: FullSize, shots: dict[str, _Shot]) -> Row:
 
 
 def _marker_row(size: FullSize, full_step_us: float | None) -> Row:
-    """Row 8h: Exudyn's cost per spring-damper on a kinematic-tree marker (mbs_models.measure_tree)."""
-    from mbs_models.measure_tree import marker_cost
+    """Row 8h: Exudyn's cost per spring-damper on a kinematic-tree marker (benchmarks.exudyn_tree_marker)."""
+    from benchmarks.exudyn_tree_marker import marker_cost
     from mbs_models.spatial import is_tree
     from wagon.layout import layout
     from wagon.parameters import load_preset
@@ -360,8 +360,8 @@ def _marker_row(size: FullSize, full_step_us: float | None) -> Row:
         ours=c.tree_per_connector_us, ours_label="MarkerKinematicTreeRigid (car body as the engine builds it)",
         ratio=ratio_or_none(c.tree_per_connector_us, c.rigid_per_connector_us),
         ratio_meaning="tree / rigid-body marker (cost ratio)", target=None,
-        notes=f"mbs_models.measure_tree.marker_cost: the full layout's car body with n vertical spring-dampers to "
-        f"ground, RK44 h = 1e-4 s, {c.steps} steps, best of {c.repeats}; slope over n [us/step]: {table}.{share}",
+        notes=f"benchmarks.exudyn_tree_marker.marker_cost: the full layout's car body with n vertical spring-dampers "
+        f"to ground, RK44 h = 1e-4 s, {c.steps} steps, best of {c.repeats}; slope over n [us/step]: {table}.{share}",
     )  # fmt: skip
 
 

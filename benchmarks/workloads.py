@@ -504,7 +504,7 @@ def workload_shooting(scale: Scale) -> list[Row]:
 
 def workload_contact_floor(scale: Scale) -> list[Row]:
     """Exudyn per simulated second: symbolic Hertz and Python user function vs the built-in linear spring."""
-    from mbs_models.measure import SPEED_M_S, step_cost_us
+    from benchmarks.exudyn_step_cost import SPEED_M_S, step_cost_us
 
     T = _params().track.irregularity_wavelength_m / SPEED_M_S
     steps_per_s = math.ceil(T / 1e-4) / T  # measure.py's grid: h = T / ceil(T / 1e-4)
@@ -513,7 +513,7 @@ def workload_contact_floor(scale: Scale) -> list[Row]:
     symbolic = step_cost_us("quarter", "symbolic", scale.contact_steps, repeats) * 1e-6 * steps_per_s
     python = step_cost_us("quarter", "python", max(1, scale.contact_steps // 10), repeats) * 1e-6 * steps_per_s
     how = (
-        f"mbs_models.measure.step_cost_us: one Exudyn RK44 solve of {scale.contact_steps} steps of ~1e-4 s "
+        f"benchmarks.exudyn_step_cost.step_cost_us: one Exudyn RK44 solve of {scale.contact_steps} steps of ~1e-4 s "
         f"(Python function: {max(1, scale.contact_steps // 10)}) at 100 km/h, best of {repeats}, scaled to 1 s "
         "of simulated time."
     )
@@ -549,7 +549,7 @@ def workload_contact_floor(scale: Scale) -> list[Row]:
 #: Before the per-step work of issue 13.5 (commit 97c95bf), quarter wagon, ours / floor of the same
 #: process: ``simulate`` with a sample every 40 steps, and the cost of one chunk [us]. Measured with
 #: the new ``measure.py`` run on the old engine: ``git archive 97c95bf mbs_models | tar -x -C /tmp/old;
-#: cp mbs_models/measure.py /tmp/old/mbs_models/; PYTHONPATH=/tmp/old:. python -m mbs_models.measure``
+#: cp benchmarks/exudyn_step_cost.py /tmp/old/mbs_models/; PYTHONPATH=/tmp/old:. python -m benchmarks.exudyn_step_cost``
 #: (best of 5-9 on a shared, loaded 2-core machine: 1.41-1.55 and 52-86 us over four runs; the
 #: engine now measures 1.39-1.46 and 29-57 us the same way). The in-process row 3c needs no constant.
 BEFORE_CHUNKED_RATIO = 1.53
@@ -557,13 +557,14 @@ BEFORE_CHUNK_US = 75.0
 
 
 def _exudyn_step_rows(scale: Scale, repeats: int) -> list[Row]:
-    """Exudyn per step: ours vs the floor, before/after (issue 13.5), from :func:`mbs_models.measure.breakdown`."""
-    from mbs_models.measure import CHUNK_STEPS, breakdown
+    """Exudyn per step: ours vs the floor, before/after the per-stage contact change
+    (:func:`benchmarks.exudyn_step_cost.breakdown`)."""
+    from benchmarks.exudyn_step_cost import CHUNK_STEPS, breakdown
 
     b = breakdown("quarter", scale.contact_steps, repeats)
     how = (
-        f"mbs_models.measure.breakdown('quarter', {scale.contact_steps}, {repeats}): RK44 ~1e-4 s at 100 km/h, "
-        f"best of {repeats}, all in this process. Floor: built-in linear contact, no sensors, one solve."
+        f"benchmarks.exudyn_step_cost.breakdown('quarter', {scale.contact_steps}, {repeats}): RK44 ~1e-4 s at 100 "
+        f"km/h, best of {repeats}, all in this process. Floor: built-in linear contact, no sensors, one solve."
     )
     return [
         Row(

@@ -114,7 +114,7 @@ def dynamic_settings(solver: SolverSettings) -> exu.SimulationSettings:
         # matrix, and the only constraints fix coordinates to ground, which the explicit solvers
         # eliminate: so the inverse per body (Exudyn's documented condition) is the exact inverse,
         # and the sparse container makes the product O(n) instead of the dense O(n^2) that cost
-        # 40-50 % of a step with 25-41 copies (mbs_models.measure). Results agree to round-off.
+        # 40-50 % of a step with 25-41 copies (benchmarks.exudyn_step_cost). Results agree to round-off.
         ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         ti.explicit.computeMassMatrixInversePerBody = True
     if solver.method == "dopri5":

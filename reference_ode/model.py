@@ -18,7 +18,7 @@ entry into the irregularity is shortened to end on it.
 
 Accuracy of the default ``max_step_s = 1e-4`` s, measured against DOP853 at
 ``rtol = 1e-12``, ``atol = 1e-14`` over 20 forcing periods from static
-equilibrium, quarter model (``python -m reference_ode.convergence``)::
+equilibrium, quarter model (``python -m benchmarks.reference_convergence``)::
 
     case                                   max_step  q error / q range  F error / wheel load
     paper, 100 km/h (contact closed)       4e-4      3.8e-6             8.7e-5

@@ -430,8 +430,8 @@ def _verdict_section(metrics: list[Metric], config) -> str:
 
 
 def _versions() -> list[tuple[str, str]]:
-    out = [("wagon-study code", code_version()), ("python", platform.python_version()),
-           ("platform", platform.platform())]
+    out = [*((f"wagon-study code ({name}'s tasks)", code_version(name)) for name in ENGINES),
+           ("python", platform.python_version()), ("platform", platform.platform())]
     engines = [d for spec in ENGINES.values() for d in spec.distributions]
     for pkg in ("numpy", "scipy", *engines, "matplotlib", "tqdm"):
         try:

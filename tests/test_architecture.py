@@ -5,6 +5,8 @@ from pathlib import Path
 
 import pytest
 
+from comparison.pipeline.tasks import imported_modules
+
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = ("wagon", "reference_ode", "mbs_models", "comparison", "reports", "benchmarks")
 
@@ -29,15 +31,7 @@ LAYERS = {
 
 def _modules(path: Path) -> set[str]:
     """Fully dotted names of the modules ``path`` imports (``from a.b import c`` gives a.b and a.b.c)."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    names: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-            names.update(f"{node.module}.{alias.name}" for alias in node.names)
-    return names
+    return imported_modules(path.read_text(encoding="utf-8"))
 
 
 def _imports(path: Path) -> set[str]:
@@ -55,12 +49,27 @@ def test_import_rules(package):
     assert not offenders, "\n".join(offenders)
 
 
+#: Scripts that measure Exudyn's own cost (its C++ floor, a kinematic-tree marker): they must build Exudyn objects
+#: directly, and they live outside the engine package so that no result key hashes them.
+ENGINE_MEASUREMENTS = {"benchmarks/exudyn_step_cost.py", "benchmarks/exudyn_tree_marker.py"}
+
+
 def test_only_mbs_models_imports_exudyn_among_packages():
     for package in PROJECT:
         if package == "mbs_models" or not (ROOT / package).exists():
             continue
         for path in (ROOT / package).rglob("*.py"):
+            if path.relative_to(ROOT).as_posix() in ENGINE_MEASUREMENTS:
+                continue
             assert "exudyn" not in _imports(path), path
+
+
+def test_measurement_scripts_live_outside_the_engine_packages():
+    for package in ("mbs_models", "reference_ode"):
+        scripts = sorted(p.name for p in (ROOT / package).glob("*.py")
+                         if "measure" in p.name or "convergence" in p.name)
+        assert not scripts, f"{package} holds measurement scripts {scripts}: they belong in benchmarks/"
+    assert all((ROOT / path).is_file() for path in ENGINE_MEASUREMENTS)
 
 
 def test_comparison_is_three_layers_and_nothing_else():

@@ -45,3 +45,43 @@ def test_a_body_that_is_only_a_docstring_stays_valid_code():
 def test_the_report_is_not_part_of_any_key():
     sources = computing_sources()
     assert "wagon" in sources and not any(s.startswith("reports") for s in sources)
+
+
+def _rel(files) -> set[str]:
+    return {p.relative_to(ROOT).as_posix() for p in files}
+
+
+def test_an_engines_key_covers_what_its_tasks_import_and_nothing_else():
+    """A task's key hashes its runners, the analyses and vocabulary they import, and its own engine."""
+    from comparison.pipeline.tasks import computing_files
+
+    ref, exu = _rel(computing_files("reference")), _rel(computing_files("exudyn"))
+    for files in (ref, exu):
+        assert {"comparison/pipeline/runners.py", "comparison/dynamics/orbits.py", "wagon/model.py"} <= files
+        assert not any(f.startswith(("reports/", "comparison/study/", "benchmarks/", "tests/")) for f in files)
+        assert "comparison/pipeline/store.py" not in files  # where a result is kept is not how it is computed
+    assert "reference_ode/model.py" in ref and not any(f.startswith("mbs_models/") for f in ref)
+    assert "mbs_models/engine.py" in exu and not any(f.startswith("reference_ode/") for f in exu)
+
+
+def test_an_edit_of_one_engine_leaves_the_others_keys(tmp_path, monkeypatch):
+    """Editing reference_ode's code re-keys the reference's tasks only."""
+    import shutil
+
+    from comparison.pipeline import tasks
+
+    root = tmp_path / "root"
+    for source in ("wagon", "comparison", "reference_ode", "mbs_models"):
+        shutil.copytree(ROOT / source, root / source, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(tasks, "ROOT", root)
+    tasks.code_version.cache_clear()
+    try:
+        before = {e: tasks.code_version(e) for e in ("reference", "exudyn")}
+        newton = root / "reference_ode" / "newton.py"
+        newton.write_text(newton.read_text(encoding="utf-8") + "\nEDITED = 1\n", encoding="utf-8")
+        tasks.code_version.cache_clear()
+        after = {e: tasks.code_version(e) for e in ("reference", "exudyn")}
+    finally:
+        tasks.code_version.cache_clear()
+    assert after["exudyn"] == before["exudyn"]
+    assert after["reference"] != before["reference"]

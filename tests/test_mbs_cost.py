@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import mbs_models
-from mbs_models import measure
+from benchmarks import exudyn_step_cost as measure
 from mbs_models.planar import PlanarSystem
 from mbs_models.solver import ChunkSolver, dynamic_settings
 from wagon.model import SolverSettings
@@ -99,7 +99,7 @@ def test_carry_over_is_set_state_of_the_current_state():
 
 
 def test_measure_prints_the_breakdown(capsys):
-    """``python -m mbs_models.measure`` on a few steps: every line of the breakdown, finite costs."""
+    """``python -m benchmarks.exudyn_step_cost`` on a few steps: every line of the breakdown, finite costs."""
     b = measure.breakdown("quarter", steps=200, repeats=1)
     assert b.n_copies == 25  # 1 + 2 * 12 states: the central-difference monodromy
     costs = (b.floor_us, b.symbolic_us, b.flow_us, b.chunked_us, b.copies_floor_us, b.copies_us, b.copies_dense_us)

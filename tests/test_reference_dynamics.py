@@ -65,7 +65,7 @@ def test_default_step_matches_dop853(paper):
     assert a.status.ok and b.status.ok
     np.testing.assert_array_equal(a.t, t)
     q_range = np.max(np.ptp(b.q, axis=0))
-    # measured by reference_ode.convergence: 1.4e-8 of the displacement range; 1e-7 leaves margin
+    # measured by benchmarks.reference_convergence: 1.4e-8 of the displacement range; 1e-7 leaves margin
     assert np.max(np.abs(a.q - b.q)) < 1e-7 * q_range
     np.testing.assert_allclose(a.contact_forces, b.contact_forces, rtol=1e-6)
 

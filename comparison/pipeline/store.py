@@ -169,12 +169,12 @@ def utc_now() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds")
 
 
-def environment_versions() -> dict[str, str]:
-    """Versions recorded with every entry (provenance, not part of the key beyond ``code``)."""
+def environment_versions(engine: str) -> dict[str, str]:
+    """Versions recorded with every entry of ``engine`` (provenance, not part of the key beyond ``code``)."""
     import scipy  # local: only for its version string
 
     return {
-        "code": code_version(),
+        "code": code_version(engine),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
@@ -212,7 +212,7 @@ def make_entry(
         wall_s=float(wall_s),
         started_utc=started_utc,
         finished_utc=finished_utc or utc_now(),
-        versions=environment_versions(),
+        versions=environment_versions(task.engine),
     )
 
 

@@ -33,7 +33,7 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 
-from comparison.pipeline.registry import ENGINES, build_model, check_engine_options
+from comparison.pipeline.registry import ENGINES, build_model, check_engine_options, engine_spec
 from wagon.model import Model, SolverSettings, Status, check_speed, m_s_to_kmh
 from wagon.parameters import WagonParameters
 
@@ -46,12 +46,18 @@ TASK_SCHEMA = 3
 #: Distribution name whose version enters the code version.
 PACKAGE = "wagon-study"
 
-#: What computes a stored result, besides each registered engine's package (``EngineSpec.source_package``):
-#: the shared vocabulary, the analyses and the runners that adapt a task to them. Their ``*.py`` files
-#: enter the code version. Left out on purpose: the scheduler, store and executors (where and when a task
-#: runs, not what it computes), the study (which tasks; its configuration enters each task's identity),
-#: and ``reports`` (readers).
+#: What may compute a stored result, besides each registered engine's package (``EngineSpec.source_package``):
+#: the shared vocabulary, the analyses and the runners that adapt a task to them. A task's code version hashes
+#: the files of these roots that its runners and its engine actually import (:func:`computing_files`). Left out
+#: on purpose: the scheduler, store and executors (where and when a task runs, not what it computes), the study
+#: (which tasks; its configuration enters each task's identity), and ``reports`` (readers).
 COMPUTING_SOURCES = ("wagon", "comparison/dynamics", "comparison/pipeline/runners.py")
+
+#: The module every task's analysis is run from (the named analyses' runners, :data:`ANALYSES`).
+RUNNERS_MODULE = "comparison.pipeline.runners"
+
+#: The project root: the folder holding the top-level packages.
+ROOT = Path(__file__).resolve().parents[2]
 
 #: Named analyses -> ``"module:function"`` runner (see the module docstring for the signature).
 ANALYSES: dict[str, str] = {
@@ -92,36 +98,88 @@ class TaskOutput:
 
 
 def computing_sources() -> tuple[str, ...]:
-    """Paths (relative to the project root) whose ``*.py`` files enter :func:`code_version`."""
+    """Paths (relative to the project root) whose ``*.py`` files may enter a :func:`code_version`."""
     engines = tuple(sorted({spec.source_package for spec in ENGINES.values()}))
     return COMPUTING_SOURCES + engines
 
 
-@functools.cache
-def code_version() -> str:
-    """``"<package version>+<sha256 prefix of the result-computing sources>"``, computed once.
+def imported_modules(source: str) -> set[str]:
+    """Fully dotted names of the modules ``source`` imports, wherever the import stands (a function body's too).
 
-    The hash covers the relative path and the code of every ``*.py`` file under :func:`computing_sources`
-    (:func:`code_fingerprint`: its syntax tree without docstrings; comments and layout never reach the
-    tree), so any change to code that computes results invalidates stored results, while a fixed comment
-    or docstring, a change to the study's configuration, its readers or the scheduler does not.
+    ``from a.b import c`` gives ``a.b`` and ``a.b.c`` (``c`` may be a module); relative imports are not used in
+    this project and are not followed.
+    """
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+    return names
+
+
+def _module_file(dotted: str) -> Path | None:
+    base = ROOT.joinpath(*dotted.split("."))
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _within(path: Path, sources: Sequence[str]) -> bool:
+    rel = path.relative_to(ROOT).as_posix()
+    return any(rel == s or rel.startswith(f"{s}/") for s in sources)
+
+
+def computing_files(engine: str) -> tuple[Path, ...]:
+    """The files that compute a task of ``engine``: what its runners and its engine's factory import.
+
+    The closure of imports from :data:`RUNNERS_MODULE` and the factory's module, each module's parent
+    packages included (importing ``a.b.c`` runs ``a/__init__.py`` and ``a/b/__init__.py``), kept to the
+    files under :func:`computing_sources` and followed only through them. So an engine's measurement
+    scripts, another engine's package and the report never enter its key.
+    """
+    sources = computing_sources()
+    factory_module = engine_spec(engine).factory.split(":")[0]
+    todo = [RUNNERS_MODULE, factory_module]
+    seen: set[str] = set()
+    files: set[Path] = set()
+    while todo:
+        dotted = todo.pop()
+        if dotted in seen:
+            continue
+        seen.add(dotted)
+        parts = dotted.split(".")
+        todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))
+        path = _module_file(dotted)
+        if path is None or not _within(path, sources):
+            continue
+        files.add(path)
+        todo.extend(imported_modules(path.read_text(encoding="utf-8")))
+    return tuple(sorted(files))
+
+
+@functools.cache
+def code_version(engine: str) -> str:
+    """``"<package version>+<sha256 prefix of the code that computes engine's results>"``, once per engine.
+
+    The hash covers the relative path and the code of every file of :func:`computing_files` (through
+    :func:`code_fingerprint`: its syntax tree without docstrings; comments and layout never reach the
+    tree). So a change to code that computes an engine's results invalidates that engine's stored results,
+    while a fixed comment or docstring, another engine, the study's configuration, its readers or the
+    scheduler does not.
     """
     try:
         version = importlib.metadata.version(PACKAGE)
     except importlib.metadata.PackageNotFoundError:
         version = "unknown"
-    root = Path(__file__).resolve().parents[2]
     digest = hashlib.sha256()
-    for source in computing_sources():
-        target = root / source
-        paths = [target] if target.is_file() else sorted(target.rglob("*.py"))
-        for path in paths:
-            if "__pycache__" in path.parts:
-                continue
-            digest.update(path.relative_to(root).as_posix().encode())
-            digest.update(b"\0")
-            digest.update(code_fingerprint(path.read_text(encoding="utf-8")).encode())
-            digest.update(b"\0")
+    for path in computing_files(engine):
+        digest.update(path.relative_to(ROOT).as_posix().encode())
+        digest.update(b"\0")
+        digest.update(code_fingerprint(path.read_text(encoding="utf-8")).encode())
+        digest.update(b"\0")
     return f"{version}+{digest.hexdigest()[:16]}"
 
 
@@ -244,7 +302,7 @@ class Task:
         return canonical(
             {
                 "task_schema": TASK_SCHEMA,
-                "code_version": code_version(),
+                "code_version": code_version(self.engine),
                 "engine": self.engine,
                 "model": self.model,
                 "kinematics": self.kinematics,

@@ -1,4 +1,4 @@
-"""What one spring-damper on a kinematic tree costs per Exudyn step: ``python -m mbs_models.measure_tree``.
+"""What one spring-damper on a kinematic tree costs per Exudyn step: ``python -m benchmarks.exudyn_tree_marker``.
 
 The full wagon's car body and bogies are ``ObjectKinematicTree`` bodies (mbs_models/spatial.py, docs/model.md
 §2.5), and every suspension end on one of them is a ``MarkerKinematicTreeRigid``: 16 such markers per wagon

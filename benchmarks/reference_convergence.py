@@ -1,4 +1,4 @@
-"""Convergence study of the compiled RK4 against tight DOP853: ``python -m reference_ode.convergence``.
+"""Convergence study of the compiled RK4 against tight DOP853: ``python -m benchmarks.reference_convergence``.
 
 For each case (preset, speed) it integrates from static equilibrium over a
 fixed horizon with RK4 at several ``max_step_s`` and with DOP853 at

@@ -1,4 +1,4 @@
-"""What one Exudyn step costs beyond its C++ floor in our models: ``python -m mbs_models.measure``.
+"""What one Exudyn step costs beyond its C++ floor in our models: ``python -m benchmarks.exudyn_step_cost``.
 
 The **floor** is the cheapest step Exudyn does for a system of our size: the
 same bodies and connectors with the built-in linear contact spring
