@@ -51,7 +51,8 @@ LeverArms = Literal["half", "full"]
 TrackKind = Literal["cosine", "random"]
 TRACK_KINDS = ("cosine", "random")
 
-#: ``[track] spectrum`` when a preset names none: FRA class 5, the spectrum issue 11 compares the cosine dip with.
+#: ``[track] spectrum`` when a preset names none: FRA class 5, the random track that the report's ride section
+#: (reports/html_ride.py) sets against the cosine dip.
 DEFAULT_SPECTRUM = "fra-5"
 
 #: Top-level keys that only name and describe a parameter set: labels, never physics (so never
@@ -186,8 +187,8 @@ class Track:
     """The track: the cosine irregularity (depth ``a``, wavelength ``d``, wheels delayed or not) or a random profile.
 
     ``kind = "cosine"`` (the default, docs/model.md §3.3) uses the first three keys only. ``kind = "random"``
-    (issue 11 design §1.7, :mod:`wagon.random_track`) samples ``spectrum`` over the wavelength band
-    ``[band_min_wavelength_m, band_max_wavelength_m]`` with ``seed``; the engines do not read it yet and refuse it.
+    (docs/model.md §3.3, :mod:`wagon.random_track`) samples ``spectrum`` over the wavelength band
+    ``[band_min_wavelength_m, band_max_wavelength_m]`` with ``seed`` into one stored profile that every engine reads.
 
     The cosine track's right rail (docs/model.md §2.5) is the left one shifted along the track by
     ``right_rail_shift_m`` (>= 0: its dip starts that far behind the left rail's), with depth

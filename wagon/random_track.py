@@ -1,4 +1,4 @@
-"""Random track irregularity: PSD spectra and one sampled profile that every engine reads (issue 11 design §1.7).
+"""Random track irregularity: PSD spectra and one sampled profile that every engine reads (docs/model.md §3.3).
 
 Spectra (one-sided, in the spatial angular frequency Ω [rad/m]; S in m²/(rad/m)):
 
@@ -46,39 +46,39 @@ import numpy as np
 
 from wagon.files import atomic_open_text
 
-# -- spectra (constants of issue 11 design §1.7) ------------------------------------------------------
+# -- spectra: the constants of the FRA and German PSD forms of the module docstring -------------------
 
 #: FRA spectra: ``k`` [-] and the cut-off ``Ω_c`` [rad/m], in the metric form the vehicle-track literature uses
-#: (US Federal Railroad Administration track classes; design §1.7).
+#: (US Federal Railroad Administration track classes).
 FRA_K = 0.25
 FRA_OMEGA_C_RAD_M = 0.8245
 
-#: FRA roughness coefficient ``A_v`` [cm²·rad/m] per track class 1 (worst) ... 6 (best) (design §1.7).
+#: FRA roughness coefficient ``A_v`` [cm²·rad/m] per track class 1 (worst) ... 6 (best).
 FRA_AV_CM2_RAD_M = {1: 1.2107, 2: 1.0181, 3: 0.6816, 4: 0.5376, 5: 0.2095, 6: 0.0339}
 
 #: cm² -> m².
 M2_PER_CM2 = 1.0e-4
 
-#: German spectra: cut-off frequencies [rad/m] (design §1.7).
+#: German spectra: cut-off frequencies [rad/m].
 GERMAN_OMEGA_C_RAD_M = 0.8246
 GERMAN_OMEGA_R_RAD_M = 0.0206
 GERMAN_OMEGA_S_RAD_M = 0.4380
 
-#: German roughness coefficient ``A_v`` [m·rad] for low and high track interference (design §1.7).
+#: German roughness coefficient ``A_v`` [m·rad] for low and high track interference.
 GERMAN_AV_M_RAD = {"low": 4.032e-7, "high": 1.080e-6}
 
-#: Half the distance between the rails' contact points, ``b`` [m], the cross level's lever (design §1.7).
+#: Half the distance between the rails' contact points, ``b`` [m], the cross level's lever.
 CROSS_LEVEL_HALF_GAUGE_M = 0.75
 
-#: ``A_v`` of the cross-level spectrum per vertical spectrum [m·rad]. Design §1.7 gives the cross level in the
-#: German form only: the German spectra use their own A_v; the FRA classes use the German high-interference
+#: ``A_v`` of the cross-level spectrum per vertical spectrum [m·rad]. This module has the cross level in
+#: the German form only: the German spectra use their own A_v; the FRA classes use the German high-interference
 #: A_v (the rougher of the two, a stated choice until FRA cross-level constants are specified).
 _FRA_CROSS_LEVEL_AV_M_RAD = GERMAN_AV_M_RAD["high"]
 
 #: Spectrum names, as ``[track] spectrum`` takes them.
 SPECTRUM_NAMES = tuple(f"fra-{c}" for c in FRA_AV_CM2_RAD_M) + tuple(f"german-{lvl}" for lvl in GERMAN_AV_M_RAD)
 
-#: Default band in wavelength [m] (design §1.7).
+#: Default band in wavelength [m].
 DEFAULT_BAND_M = (1.0, 120.0)
 
 Rail = Literal["vertical", "left", "right"]
