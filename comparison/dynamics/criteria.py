@@ -1,4 +1,4 @@
-"""Railway criteria of a motion: Sperling's Wz, the EN 12299 comfort component, wheel unloading (issue 11).
+"""Railway criteria of a motion: Sperling's Wz, the EN 12299 comfort component, wheel unloading.
 
 Pure functions of arrays, SI units in and out (m/s², N, Hz, s); the only unit
 change is inside Sperling's formula, which wants accelerations in cm/s².
@@ -20,8 +20,9 @@ Specification: docs/model.md §3.6.
   ``s = -l`` (above bogie1, the quarter model's bogie), ``centre`` at 0,
   ``rear`` at ``+l``, with ``l`` the secondary lever arm of the parameters.
 
-Nothing here reads a model or a trajectory object; wiring the criteria to the
-engines, ``orbit --json``, ``ride`` and the report is the rest of issue 11.
+Nothing here reads a model or a trajectory object: the ``orbit`` and ``ride``
+runners (:mod:`comparison.pipeline.runners`) and ``wagon-study ride`` apply the
+criteria to an engine's run; ``orbit --json`` and the report show them.
 """
 
 from __future__ import annotations

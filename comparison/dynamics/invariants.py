@@ -1,4 +1,4 @@
-"""Statistical invariants of a motion, and their comparison against a measured noise floor (issue 15.3).
+"""Statistical invariants of a motion, and their comparison against a measured noise floor (docs/analyses.md §8.4).
 
 At a chaotic speed there is no period-1 orbit, and two engines (or two runs of one engine from states
 1e-6 apart) cannot agree point by point: a difference of 1e-14 grows by ``e`` every ``1 / lambda``

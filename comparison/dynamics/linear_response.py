@@ -1,4 +1,4 @@
-"""The linear response of a wagon to random track, from its layout alone: a cross-check of both engines (issue 11).
+"""The linear response to random track from a wagon's layout: a cross-check of both engines (docs/analyses.md §10).
 
 Neither engine is used. The wagon's physical description (:mod:`wagon.layout`) is linearised about the
 static equilibrium of flat track, small-angle, the Hertz contacts replaced by their tangent stiffness at

@@ -66,7 +66,7 @@ DEFAULT_SEED_TRANSIENT_PERIODS = 20
 #: Relative finite-difference steps. Central differences balance truncation O(h^2) against round-off
 #: O(eps / h): on a smooth flow the optimum is h ~ eps^(1/3) ~ 6e-6 (Nocedal & Wright, Numerical Optimization,
 #: 2nd ed., Sec. 8.1); forward differences: h ~ eps^(1/2) ~ 1.5e-8. Where the wheel leaves the rail the Hertz
-#: force's curvature is unbounded and the truncation constant is huge. Measured (issue 15; the study's fd_steps
+#: force's curvature is unbounded and the truncation constant is huge. Measured (the study's fd_steps
 #: role, reference/exact quarter, error max|mu_FD - mu_tangent| against the exact tangent): contact-keeping
 #: orbits (paper 100/200, empty-wagon 60/100/160, 30 mm at 100/260 km/h) are best at 3e-6..1e-5 (<= 5e-7) and
 #: have <= 7e-8 at 1e-6; the lift-off orbit (30 mm, 60 km/h) has 7.4e-3 at 1e-6, 6.2e-5 at 1e-7, 8.6e-6 at 3e-8
@@ -811,7 +811,7 @@ def continue_orbits(
     )
 
 
-#: Labels of the crossing kinds by the multiplier that crossed (the issue's "+1 / -1 / complex pair").
+#: Labels of the crossing kinds by the multiplier that crossed (docs/analyses.md §3.3: "+1 / -1 / complex pair").
 CROSSING_LABELS = {"fold": "+1", "period_doubling": "-1", "neimark_sacker": "complex pair", "unknown": "unknown"}
 
 

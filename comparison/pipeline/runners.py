@@ -695,7 +695,7 @@ def run_settling(task: Task, seed: np.ndarray | None) -> TaskOutput:
     return TaskOutput(result, None)
 
 
-# -- a ride on the case's track: railway criteria and the floor acceleration's spectrum (issue 11) -----------
+# -- a ride on the case's track: railway criteria and the floor acceleration's spectrum (docs/analyses.md §10) ---
 
 #: Sampling rate of a ride record [Hz]: the EN 12299 Wb filter needs >= 400 Hz (criteria.WB_MIN_SAMPLING_HZ).
 RIDE_SAMPLING_HZ = 400.0
@@ -852,7 +852,7 @@ def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
                                  Status.SUCCESS, sperling_relative_se=float(wz_se)), None)
 
 
-# -- the finite-difference step study of the Floquet multipliers (issue 15.2) ---------------------
+# -- the finite-difference step study of the Floquet multipliers (docs/analyses.md §8.5) ----------
 
 #: Relative steps of the FD step study: half-decades from 1e-4 down to 1e-9, past the round-off minimum.
 FD_STUDY_STEPS = (1.0e-4, 3.0e-5, 1.0e-5, 3.0e-6, 1.0e-6, 3.0e-7, 1.0e-7, 3.0e-8, 1.0e-8, 3.0e-9, 1.0e-9)
@@ -952,7 +952,7 @@ def run_fd_steps(task: Task, seed: np.ndarray | None) -> TaskOutput:
     return TaskOutput(result, orbit.poincare_state)
 
 
-# -- statistical invariants at chaotic speeds (issue 15.3) ----------------------------------------
+# -- statistical invariants at chaotic speeds (docs/analyses.md §8.4) -----------------------------
 
 
 @dataclass(frozen=True)

@@ -655,7 +655,7 @@ RANDOM_PRESETS = ("paper-fra-5", "empty-wagon-fra-5")
 QUICK_PRESETS = ("paper", "empty-wagon-large-irregularity", "paper-fra-5", "paper-antiphase-rails")
 
 
-#: The regime maps of the default report (issue 12), sized for 2 cores: the empty wagon's quarter model over
+#: The regime maps of the default report (docs/analyses.md §9), sized for 2 cores: the empty wagon's quarter model over
 #: 60-160 km/h, irregularity depth 5-40 mm, and car-body mass from the empty (1.5e4 kg) to the loaded wagon
 #: (9.03e5 kg, Table 1; the pitch inertia stays the empty wagon's). A finer map runs on a cluster with
 #: ``wagon-study regime-map --executor dask`` (README).
@@ -685,7 +685,7 @@ DEFAULT_SIZING = Sizing(
     # inside (60, 160-200 km/h: contact loss, spread Poincaré sets in the quarter model) and outside
     nonlinear_tested_speeds_kmh=(60.0, 100.0, 160.0, 180.0, 260.0),
     nonlinear_lyapunov_speeds_kmh=(60.0, 100.0, 160.0, 180.0, 260.0),
-    # every case, the empty wagon at 11.2 mm included (issue 15): measured ~120 CPU-s for its quarter-model
+    # every case, the empty wagon at 11.2 mm included: measured ~120 CPU-s for its quarter-model
     # nonlinear roles, as for the 30 mm case
     tested_cases=None,
     nonlinear_tested_models=("quarter",),

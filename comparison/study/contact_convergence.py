@@ -10,7 +10,7 @@ each sample. Errors are ``max_n ||q_n - q_n^tight|| / size``, ``size`` the norm 
 ranges of the tight reference's motion over the window (the engine Poincaré metric's scale,
 :func:`comparison.study.metrics.motion_scale`).
 
-What it found (issue 15; ``empty-wagon-large-irregularity``, quarter model, exact kinematics, 60 km/h,
+What it found (``empty-wagon-large-irregularity``, quarter model, exact kinematics, 60 km/h,
 100 + 30 periods): the two engines agree with each other to round-off (~1e-13 of the size) at every
 step, both converge to the tight reference (the order drops below 4 with contact loss), and a
 perturbation of the initial state by 1e-12 stays ~1e-12 (no transient sensitivity). The engine
@@ -44,7 +44,7 @@ from wagon.track import irregularity, wheel_offsets_m
 TIGHT_RTOL = 1.0e-11
 TIGHT_ATOL = 1.0e-13
 
-#: Step refinements of the study: h, h/2, h/4, h/8 (issue 15).
+#: Step refinements of the study: h, h/2, h/4, h/8.
 REFINEMENTS = (1, 2, 4, 8)
 
 

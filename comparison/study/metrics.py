@@ -786,7 +786,7 @@ def same_method_baseline(test: Variant, exact: OrbitPoint | None, fd: OrbitPoint
     reference's central-difference ones (``orbit_fd``): the FD method error cancels and is reported on its
     own (the ``method`` rows). Across lift-off that error is large (measured, 60 km/h, 30 mm, quarter:
     7.4e-3 in mu at relative step 1e-6),
-    and compared with the exact tangent it made the Floquet MLE cell fail by 4.9e-3 1/s (issue 15).
+    and compared with the exact tangent it made the Floquet MLE cell fail by 4.9e-3 1/s.
     """
     return exact if has_exact_tangent(test) else fd
 

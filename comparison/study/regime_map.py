@@ -1,4 +1,4 @@
-"""Regime maps: the regime and the largest Lyapunov exponent over speed x a second parameter (issue 12.3).
+"""Regime maps: the regime and the largest Lyapunov exponent over speed x a second parameter (docs/analyses.md §9).
 
 A map is planned, run and read back in three separate steps, so that a
 report can plan the same tasks and read a stored map without running
