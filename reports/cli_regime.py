@@ -1,4 +1,4 @@
-"""``wagon-study regime-map``: regime and largest Lyapunov exponent over speed x one parameter (issue 12.3).
+"""``wagon-study regime-map``: regime and largest Lyapunov exponent over speed x one parameter (docs/analyses.md §9).
 
 The grid, its tasks and the classification are :mod:`comparison.study.regime_map`;
 the tasks run on the chosen executor (:mod:`comparison.pipeline.executor`) into a

@@ -1,4 +1,4 @@
-"""``wagon-study ride``: the railway criteria of one run on the preset's track (issue 11 item 3).
+"""``wagon-study ride``: the railway criteria of one run on the preset's track (docs/model.md §3.6).
 
 The wagon starts from static equilibrium on the preset's track (the cosine dip or the random profile every
 engine reads, docs/model.md §3.3), runs ``--duration`` seconds at ``--speed``, and the first ``--transient``

@@ -1,4 +1,4 @@
-"""``wagon-study track``: write the track profile of a parameter set as CSV (issue 11).
+"""``wagon-study track``: write the track profile of a parameter set as CSV (docs/model.md §3.3).
 
 The file has the columns ``x_m, left_m, right_m`` (SI, positive downward, flat before ``x = 0``): for
 ``[track] kind = "random"`` the sampled profile of wagon/random_track.py (spectrum, band and seed from the

@@ -1,4 +1,4 @@
-"""The report's "Full 3D wagon" section (issue 10): the reduction to the half model, and roll on unequal rails.
+"""The report's "Full 3D wagon" section (docs/model.md §2.5): the reduction to the half model and roll on unequal rails.
 
 Read from the store only: the full model's reduction metrics on identical rails (per engine), its orbits over
 the speed grid on the unequal-rail presets (roll amplitude, leading Floquet multiplier, Floquet exponent), the

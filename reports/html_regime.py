@@ -1,4 +1,4 @@
-"""The report's "Regime maps" section: the study's stored maps over speed x one parameter (issue 12).
+"""The report's "Regime maps" section: the study's stored maps over speed x one parameter (docs/analyses.md §9).
 
 Reads the maps of ``StudyConfig.regime_maps`` back from the store
 (:func:`comparison.study.plan.regime_map_plan`, :func:`comparison.study.regime_map.collect_regime_map`); it never

@@ -1,4 +1,4 @@
-"""The report's "Ride and running safety" section (issue 11): the railway criteria beside the dynamics.
+"""The report's "Ride and running safety" section (docs/analyses.md §10): the railway criteria beside the dynamics.
 
 Read from the store only: the criteria of every shot orbit (cosine track, from the orbit's own harmonics) and of
 every ride on random track (a record after a stated transient), the random-track spectra against the linear
