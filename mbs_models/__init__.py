@@ -1,4 +1,4 @@
-"""The wagon as a real multibody model in Exudyn (docs/architecture.md §1; issue 3).
+"""The wagon as a real multibody model in Exudyn (docs/architecture.md §1).
 
 The only package that imports Exudyn. Its public face is :func:`build_model`,
 returning an :class:`ExudynModel` that implements :class:`wagon.model.Model`;

@@ -297,7 +297,7 @@ class ExudynModel(WagonShape):
         # RK44 stays on the grid t0 + k h, as the reference's RK4 does: a sample off the grid is a partial
         # step from the last grid point, and the grid resumes from that point. A chunk stretched to end on the
         # sample (ceil(m) steps of t/ceil(m)) moves every later step; with contact loss that alone moved the
-        # Poincare samples by 1.7e-4 of the motion (issue 15, comparison.study.contact_convergence).
+        # Poincare samples by 1.7e-4 of the motion (comparison.study.contact_convergence).
         h = chunk.grid.step_s
         on_grid = self.solver.method == "rk44"
         if status.ok:

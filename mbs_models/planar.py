@@ -1,4 +1,4 @@
-"""The planar quarter/half wagon as an Exudyn multibody system (issue 3).
+"""The planar quarter/half wagon (docs/model.md §2.1, §2.2) as an Exudyn multibody system.
 
 Modelling choices (each is what makes the Exudyn wagon the exact-kinematics
 wagon of docs/model.md §5):

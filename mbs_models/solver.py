@@ -18,8 +18,8 @@ Integrators (``SolverSettings.method``):
 * ``"genalpha"``: Exudyn's implicit generalized-alpha (second order) with a
   fixed step ``T / N`` and spectral radius :data:`GENALPHA_SPECTRAL_RADIUS`.
 
-The measured accuracy of each at its default step is in the report of
-issue 3 and in ``tests/test_mbs_engine.py``.
+The accuracy of each at its default step is measured and bounded in
+``tests/test_mbs_engine.py`` (``test_accuracy_of_each_method``).
 
 Exudyn's explicit solvers finish "successfully" on states of 1e290, so the
 caller checks every sample with :func:`wagon.model.check_finite_state`.
@@ -35,7 +35,7 @@ import numpy as np
 
 from wagon.model import SolverSettings
 
-#: Exudyn default chosen for this engine (issue 3): RK44 with at most 0.1 ms steps.
+#: Exudyn default chosen for this engine: RK44 (the cheapest accurate one, module docstring), steps <= 0.1 ms.
 DEFAULT_SOLVER = SolverSettings(method="rk44", max_step_s=1.0e-4)
 
 METHODS: dict[str, exu.DynamicSolverType] = {

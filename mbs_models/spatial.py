@@ -1,4 +1,4 @@
-"""The wagon in 3D as an Exudyn multibody system: the full wagon of docs/model.md §2.5 (issue 10).
+"""The wagon in 3D as an Exudyn multibody system: the full wagon of docs/model.md §2.5.
 
 Modelling choices (each is what makes this the exact-kinematics wagon of docs/model.md §2.5, so that
 Exudyn vs reference/exact is pure engine error):
