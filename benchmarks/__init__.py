@@ -1,4 +1,4 @@
-"""Benchmarks of issue 6: ``python -m benchmarks [--smoke] [--only 1,3] [--out FILE.json] [--report-timeout S]``.
+"""Speed benchmarks: ``python -m benchmarks [--smoke] [--only 1,3] [--out FILE.json] [--report-timeout S]``.
 
 Modules: :mod:`benchmarks.workloads` (the six workloads and their sizes),
 :mod:`benchmarks.baseline` (scipy DOP853 on a plain-Python right-hand side),

@@ -78,7 +78,7 @@ def baseline_samples(
     sample_times_s : ndarray, shape (n,)
         Sorted sample times [s], the last one the end of the run.
     rtol, atol
-        DOP853 tolerances (the issue's baseline: ``rtol = 1e-8``; ``atol`` 1e-10
+        DOP853 tolerances (the baseline the speed-ups are stated against: ``rtol = 1e-8``; ``atol`` 1e-10
         is 1e-7 of the ~1 mm motions, so ``rtol`` governs).
 
     Returns

@@ -1,4 +1,4 @@
-"""``wagon-study bench``: the benchmark suite of issue 6 (same options as ``python -m benchmarks``)."""
+"""``wagon-study bench``: the speed benchmarks of :mod:`benchmarks` (same options as ``python -m benchmarks``)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""How Exudyn reads the random track: three candidates measured on the same run (issue 11 item 1).
+"""How Exudyn reads the random track: three candidates measured on the same run (docs/model.md §3.3's table).
 
 A symbolic user function cannot index a table, so the stored profile reaches Exudyn's Hertz law in one of:
 

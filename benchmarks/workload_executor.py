@@ -1,4 +1,4 @@
-"""Workload 7: the same sweep on the local spawn pool and on a Dask LocalCluster (issue 12.4).
+"""Workload 7: the same sweep on the local spawn pool and on a Dask LocalCluster (docs/architecture.md §6).
 
 One workload of ``n_tasks`` brute-force columns of the reference quarter model (paper preset, fixed
 transient, no contact re-run), each simulating the same :data:`FULL_SIMULATED_S` seconds whatever its speed
@@ -25,7 +25,7 @@ from wagon.units import kmh_to_m_s
 if TYPE_CHECKING:
     from benchmarks.workloads import Scale
 
-#: Overhead target: the Dask sweep's wall at most 10 % above the local pool's, for tasks of >= 1 s (issue 12.4).
+#: Overhead target: the Dask sweep's wall at most 10 % above the local pool's, for tasks of >= 1 s.
 TARGET_OVERHEAD_RATIO = 1.10
 
 #: Workers of the compared executors.

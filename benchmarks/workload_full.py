@@ -1,4 +1,4 @@
-"""Workload 8: the full 3D wagon's cost beside the half model's, and its shooting per speed (issue 10 item 7).
+"""Workload 8: the full 3D wagon's cost beside the half model's, and its shooting per speed.
 
 Rows, each engine's full and half model measured one after the other in this process (only ratios measured
 side by side mean anything on a shared machine):
@@ -43,7 +43,7 @@ from wagon.units import kmh_to_m_s
 if TYPE_CHECKING:
     from benchmarks.workloads import Scale
 
-#: Targets of issue 10 item 7: shooting one speed of the full wagon [s].
+#: Targets: shooting one speed of the full wagon [s], reference and Exudyn.
 TARGET_SHOOT_REF_S = 0.5
 TARGET_SHOOT_EXUDYN_S = 15.0
 

@@ -1,8 +1,8 @@
-"""The six workloads of issue 6, each returning its table rows.
+"""Workloads 1-6 of the benchmark suite, each returning its table rows.
 
 Every ratio is measured side by side in the same process run (baseline and
 ours one after the other, same machine state). Sizes come from a
-:class:`Scale`: :data:`FULL` (the issue's workloads) or :data:`SMOKE` (a few
+:class:`Scale`: :data:`FULL` (the sizes the targets are stated for) or :data:`SMOKE` (a few
 seconds, to check that the script runs; its times mean nothing).
 """
 
@@ -30,10 +30,10 @@ from wagon.units import KMH_PER_M_S, kmh_to_m_s
 #: Section 3); a different code and machine: quoted as context only.
 PAPER_DIAGRAM_S = 16_247.0
 
-#: Targets of issue 6.
+#: Targets of workloads 1-6.
 TARGET_BRUTE_SPEEDUP = 100.0
 TARGET_DIAGRAM_S = 60.0
-#: Issue 13.4: the sweep a user runs (``wagon-study sweep --speeds 40:300:1 --transient-periods 100
+#: The sweep a user runs (``wagon-study sweep --speeds 40:300:1 --transient-periods 100
 #: --samples 100``, 2 workers) in at most 20 s, at least 150x faster per speed than the scipy baseline.
 TARGET_CLI_SWEEP_S = 20.0
 TARGET_CLI_SPEEDUP = 150.0
@@ -43,7 +43,8 @@ TARGET_FLOOR_RATIO = 1.3
 TARGET_PARALLEL_SPEEDUP = 1.7
 TARGET_RERENDER_S = 10.0
 
-#: Baseline tolerances of issue 6 (DOP853, rtol 1e-8) and of the accuracy truth (rtol 1e-12).
+#: Tolerances of the scipy baseline (:mod:`benchmarks.baseline`: DOP853, rtol 1e-8) and of the accuracy truth
+#: (rtol 1e-12).
 BASELINE_RTOL = 1.0e-8
 #: 1e-10 m is 1e-7 of the ~1 mm motions, so rtol governs the baseline's error.
 BASELINE_ATOL = 1.0e-10
@@ -546,10 +547,12 @@ def workload_contact_floor(scale: Scale) -> list[Row]:
     return rows + _exudyn_step_rows(scale, repeats)
 
 
-#: Before the per-step work of issue 13.5 (commit 97c95bf), quarter wagon, ours / floor of the same
-#: process: ``simulate`` with a sample every 40 steps, and the cost of one chunk [us]. Measured with
-#: the new ``measure.py`` run on the old engine: ``git archive 97c95bf mbs_models | tar -x -C /tmp/old;
-#: cp mbs_models/measure.py /tmp/old/mbs_models/; PYTHONPATH=/tmp/old:. python -m mbs_models.measure``
+#: The engine before its per-step cost changes (those of :mod:`mbs_models.solver`: the per-body sparse mass
+#: solve instead of the dense one, one solver object reused by every chunk), quarter wagon: ours / floor of the
+#: same process for ``simulate`` with a sample every 40 steps, and the cost of one chunk [us]. Measured with
+#: the new ``measure.py`` run on the old engine: the last revision of ``mbs_models`` before those changes
+#: extracted with ``git archive`` into /tmp/old, then ``cp mbs_models/measure.py /tmp/old/mbs_models/;
+#: PYTHONPATH=/tmp/old:. python -m mbs_models.measure``
 #: (best of 5-9 on a shared, loaded 2-core machine: 1.41-1.55 and 52-86 us over four runs; the
 #: engine now measures 1.39-1.46 and 29-57 us the same way). The in-process row 3c needs no constant.
 BEFORE_CHUNKED_RATIO = 1.53
@@ -557,7 +560,10 @@ BEFORE_CHUNK_US = 75.0
 
 
 def _exudyn_step_rows(scale: Scale, repeats: int) -> list[Row]:
-    """Exudyn per step: ours vs the floor, before/after (issue 13.5), from :func:`mbs_models.measure.breakdown`."""
+    """Exudyn per step: ours vs the floor, before/after the per-step cost changes (:data:`BEFORE_CHUNKED_RATIO`).
+
+    From :func:`mbs_models.measure.breakdown`.
+    """
     from mbs_models.measure import CHUNK_STEPS, breakdown
 
     b = breakdown("quarter", scale.contact_steps, repeats)
@@ -594,9 +600,9 @@ def _exudyn_step_rows(scale: Scale, repeats: int) -> list[Row]:
             target=None,
             notes=(
                 f"Per chunk {b.chunk_overhead_us:.1f} us (simulate minus one flow of the same steps); symbolic "
-                f"function alone {b.symbolic_us / b.floor_us:.2f}x floor. Before (commit 97c95bf, measured "
-                f"separately, see BEFORE_CHUNKED_RATIO): {BEFORE_CHUNKED_RATIO:.2f}x floor, {BEFORE_CHUNK_US:.0f} us "
-                "per chunk. " + how
+                f"function alone {b.symbolic_us / b.floor_us:.2f}x floor. Before the per-step cost changes "
+                f"(measured separately, see BEFORE_CHUNKED_RATIO): {BEFORE_CHUNKED_RATIO:.2f}x floor, "
+                f"{BEFORE_CHUNK_US:.0f} us per chunk. " + how
             ),
         ),
     ]
