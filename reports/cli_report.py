@@ -18,7 +18,15 @@ import warnings
 
 from comparison.pipeline.store import CorruptEntryWarning, ResultStore
 from comparison.pipeline.sweep import default_workers
-from comparison.study.config import CONFIGS, DEFAULT_SIZING, QUICK_SIZING, Case, StudyConfig, build_config
+from comparison.study.config import (
+    CONFIGS,
+    DEFAULT_SIZING,
+    QUICK_SIZING,
+    Case,
+    StudyConfig,
+    build_config,
+    comparison_kind,
+)
 from comparison.study.metrics import NOT_APPLICABLE, PASS, compute_metrics, verdict_matrix
 from comparison.study.plan import plan_study, run_study
 from reports.cli_common import (
@@ -111,11 +119,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         out_dir.finish([out / STORE_DIR, out / METRICS_CSV], complete=not report.interrupted)
     print(f"study (compare): {report.one_line()}")
     for c in verdict_matrix(metrics):
-        print(f"  {c.case:<12s} {c.model:<8s} {c.comparison:<10s} {c.analysis:<19s} {c.verdict.upper():<8s} "
+        print(f"  {c.case:<12s} {c.model:<8s} {c.comparison:<14s} {c.analysis:<19s} {c.verdict.upper():<8s} "
               f"{c.n_pass}/{c.n_total}")
     print(f"metrics: {(out / METRICS_CSV).resolve()} ({len(metrics)} rows)")
     # an information-only metric (a chaotic motion's trajectory distance) neither passes nor fails
-    return 0 if all(m.verdict in (PASS, NOT_APPLICABLE) for m in metrics if m.comparison == "engine") else 1
+    return 0 if all(m.verdict in (PASS, NOT_APPLICABLE) for m in metrics
+                    if comparison_kind(m.comparison) == "engine") else 1
 
 
 def register(subparsers: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]) -> None:

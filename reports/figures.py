@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES  # noqa: E402
 from wagon.files import atomic_open_text  # noqa: E402
 
 
@@ -36,12 +37,29 @@ class Style:
 STYLES: dict[str, Style] = {
     "reference/paper": Style("#1b5e9e", "o", "-"),
     "reference/exact": Style("#2e7d32", "s", "--"),
-    "exudyn/exact": Style("#c62828", "x", ":"),
     "prediction": Style("#555555", "", "-."),
     "bound": Style("#777777", "", (0, (1, 1))),  # type: ignore[arg-type]
     "modes": Style("#000000", "", "-."),
 }
 DEFAULT_STYLE = Style("#6a1b9a", "^", "-.")
+
+#: The engines under test, in registry order (the first is Exudyn today): each its own colour, marker and line.
+TESTED_STYLES = (
+    Style("#c62828", "x", ":"),
+    Style("#ef6c00", "d", (0, (3, 1, 1, 1))),  # type: ignore[arg-type]
+    Style("#00838f", "v", (0, (5, 2))),  # type: ignore[arg-type]
+    DEFAULT_STYLE,
+)
+
+
+def style_of(key: str) -> Style:
+    """The style of a series key: :data:`STYLES`, else an engine under test's (``<engine>/<kinematics>``) by its
+    place in the registry, else :data:`DEFAULT_STYLE`."""
+    if key in STYLES:
+        return STYLES[key]
+    tested = [name for name in ENGINES if name != BASELINE_ENGINE]
+    engine = key.split("/")[0]
+    return TESTED_STYLES[tested.index(engine) % len(TESTED_STYLES)] if engine in tested else DEFAULT_STYLE
 
 
 @dataclass(frozen=True)
@@ -122,7 +140,7 @@ def panel_figure(panels: Sequence[Panel], ncols: int = 2, width_in: float = 9.0,
         ax = fig.add_subplot(nrows, ncols, k + 1)
         drawn = False
         for s in panel.series:
-            st = STYLES.get(s.style_key, DEFAULT_STYLE)
+            st = style_of(s.style_key)
             st = Style(st.color, st.marker if s.marker is None else s.marker,
                        st.linestyle if s.linestyle is None else s.linestyle)
             x, y = np.asarray(s.x, dtype=float), np.asarray(s.y, dtype=float)

@@ -33,7 +33,7 @@ import numpy as np
 from comparison.dynamics.lyapunov import mle_from_orbit
 from comparison.dynamics.orbits import FD_REL_STEP
 from comparison.dynamics.results import LyapunovResult
-from comparison.pipeline.registry import ENGINES, engine_spec
+from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES, EngineTolerances, engine_spec
 from comparison.pipeline.runners import (
     BruteForcePoint,
     FdStepResult,
@@ -45,10 +45,9 @@ from comparison.pipeline.runners import (
 from comparison.pipeline.store import ResultStore
 from comparison.pipeline.tasks import code_version
 from comparison.study.claims import AMPLITUDE_REL_TOL, PAPER_AMPLITUDES_MM, Claim, _regime_text, paper_claims
-from comparison.study.config import CASE_GROUPS, EXUDYN, REF_EXACT, REF_PAPER, Variant
+from comparison.study.config import CASE_GROUPS, REF_EXACT, REF_PAPER, Variant, comparison_kind
 from comparison.study.metrics import (
     ANALYSES,
-    ENGINE_TOL,
     EXCEEDS,
     METHOD_TOL,
     MLE_FLOOR_PER_S,
@@ -65,6 +64,7 @@ from comparison.study.metrics import (
     orbit_of,
     regime_for,
     verdict_matrix,
+    vote_matrix,
 )
 from comparison.study.plan import PlannedTask, StudyPlan, load, signals_of
 from reports.figures import Panel, Series, figure_png, panel_figure, write_panels_csv
@@ -282,7 +282,7 @@ def _render(
         _section("regime-maps", regime_maps_body(plan, store, figs.add_drawn)),
         _section("full", full_body(plan, store, metrics, figs.add, num, td, table)),
         _section("ride", ride_body(plan, store, metrics, figs.add, num, td, table)),
-        _metrics_section(metrics, _fd_steps_body(plan, store)),
+        _metrics_section(metrics, plan.config.tested, _fd_steps_body(plan, store)),
         _failures_section(plan, store),
         _data_section(figs.csv_files),  # last: every figure section has added its files
     ]
@@ -291,7 +291,8 @@ def _render(
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>wagon-study report ({esc(plan.config.name)})</title><style>{CSS}</style></head><body>"
-        f"<h1>wagon-study: Exudyn vs reference ODE on the freight wagon of Yang, Wang &amp; Zhao (2022)</h1>"
+        f"<h1>wagon-study: {esc(_engines_text(plan.config.tested))} vs reference ODE on the freight wagon of "
+        "Yang, Wang &amp; Zhao (2022)</h1>"
         f'<p class="note">Study configuration <b>{esc(plan.config.name)}</b>. Every number and figure below comes '
         f"from a stored task result; numbers are rounded to {SIG_DIGITS} significant digits (exact values in each "
         f"cell's <code>data-value</code> and in the CSV files). Displacements in mm and pitch in mrad relative to "
@@ -313,8 +314,16 @@ def _section(sid: str, body: str) -> str:
     return f'<section id="{sid}"><h2>{esc(title)}</h2>{body}</section>'
 
 
+def _engines_text(tested: tuple[Variant, ...]) -> str:
+    """The engines under test by their registry labels ("Exudyn", "Exudyn and MuJoCo")."""
+    return " and ".join(engine_spec(v.engine).label for v in tested) or "no engine"
+
+
+#: Comparison kinds in the order the summary lists them.
+COMPARISON_ORDER = ("engine", "cross", "modelling", "method", "prediction", "reduction")
+
+#: Labels of the comparisons that name no engine (comparison_label gives the engines' from the registry).
 COMPARISON_LABELS = {
-    "engine": "engine error (Exudyn vs reference/exact)",
     "modelling": "modelling difference (exact vs paper kinematics)",
     "method": "FD method error (central differences vs exact tangent, reference/exact)",
     "prediction": "linear prediction from the layout vs each variant's spectrum (random track)",
@@ -329,6 +338,22 @@ PLANNED_ONLY_IN = {
     "psd": "spectra against the linear prediction: random-track cases",
 }
 PERIODIC_ANALYSES = ("poincare", "orbit", "floquet", "regime", "bifurcation_speeds")
+
+
+def comparison_label(name: str) -> str:
+    """A comparison's name in words: ``engine:<e>`` and ``cross:<a>:<b>`` with the engines' registry labels."""
+    kind, _, engines = name.partition(":")
+    if kind == "engine":
+        return f"engine error ({engine_spec(engines).label} vs reference/exact)"
+    if kind == "cross":
+        a, b = (engine_spec(e).label for e in engines.split(":"))
+        return f"engines under test against each other ({a} vs {b})"
+    return COMPARISON_LABELS.get(name, name)
+
+
+def _comparison_order(name: str) -> int:
+    kind = comparison_kind(name)
+    return COMPARISON_ORDER.index(kind) if kind in COMPARISON_ORDER else len(COMPARISON_ORDER)
 
 
 def _not_planned(config, case: str, analysis: str) -> str:
@@ -359,8 +384,7 @@ def _summary_section(metrics: list[Metric]) -> str:
         groups.setdefault((m.comparison, m.model), []).append(m)
     cells = verdict_matrix(metrics)
     rows = []
-    for (comp, model), ms in sorted(groups.items(), key=lambda g: (list(COMPARISON_LABELS).index(g[0][0])
-                                                                   if g[0][0] in COMPARISON_LABELS else 99, g[0])):
+    for (comp, model), ms in sorted(groups.items(), key=lambda g: (_comparison_order(g[0][0]), g[0])):
         tested = [m for m in ms if m.verdict != NOT_APPLICABLE]
         n_pass = sum(m.verdict == PASS for m in tested)
         ratios = [(r, m) for m in tested if math.isfinite(r := _ratio(m))]
@@ -379,13 +403,18 @@ def _summary_section(metrics: list[Metric]) -> str:
         ) or "none"
         # the group's worst verdict colours it: an EXCEEDS is a finding about the model, not a failure
         verdict = next((v for v in VERDICT_ORDER if any(m.verdict == v for m in tested)), PASS)
-        rows.append(td(COMPARISON_LABELS.get(comp, comp)) + td(model)
+        rows.append(td(comparison_label(comp)) + td(model)
                     + td(f"{n_pass}/{len(tested)} pass" + (f" ({len(ms) - len(tested)} N/A)" if len(ms) > len(tested)
                                                              else ""), verdict.replace("/", ""))
                     + margin + f"<td>{links}</td>")
-    n_engine = [m for m in metrics if m.comparison == "engine" and m.verdict != NOT_APPLICABLE]
-    headline = (f"Engine error: {sum(m.verdict == PASS for m in n_engine)} of {len(n_engine)} engine-vs-reference "
-                "metrics pass" if n_engine else "No engine-vs-reference metric in this study")
+    engine_metrics: dict[str, list[Metric]] = {}
+    for m in metrics:
+        if comparison_kind(m.comparison) == "engine" and m.verdict != NOT_APPLICABLE:
+            engine_metrics.setdefault(m.comparison, []).append(m)
+    headline = ("Engine error: " + "; ".join(
+        f"{engine_spec(comp.partition(':')[2]).label}: {sum(m.verdict == PASS for m in ms)} of {len(ms)} "
+        "engine-vs-reference metrics pass" for comp, ms in engine_metrics.items())
+        if engine_metrics else "No engine-vs-reference metric in this study")
     body = (f"<p><b>{esc(headline)}.</b> Per comparison and model kind: metrics passed, the worst value as a "
             "multiple of its tolerance, and each finding (a verdict-matrix cell that is not PASS or N/A), linked to "
             'where it is shown; <a href="#verdict-matrix">the verdict matrix</a> has every cell.</p>'
@@ -397,13 +426,29 @@ def _summary_section(metrics: list[Metric]) -> str:
 VERDICT_LABELS = {EXCEEDS: "EXCEEDS THE SMALL-ANGLE BOUND"}
 
 
+#: The verdict matrix's row of votes (per case and model, where two or more engines are under test).
+VOTE_ROW = "vote"
+
+
 def _verdict_section(metrics: list[Metric], config) -> str:
     cells = verdict_matrix(metrics)
     by = {(c.case, c.model, c.comparison, c.analysis): c for c in cells}
-    groups = sorted({(c.case, c.model, c.comparison) for c in cells}, key=lambda g: (g[0] != "paper", g))
+    votes = {(v.case, v.model, v.analysis): v
+             for v in vote_matrix(cells, BASELINE_ENGINE, [t.engine for t in config.tested])}
+    groups = sorted({(c.case, c.model, c.comparison) for c in cells}
+                    | {(v.case, v.model, VOTE_ROW) for v in votes.values()},
+                    key=lambda g: (g[0] != "paper", g[0], g[1], g[2] == VOTE_ROW, _comparison_order(g[2]), g[2]))
     rows = []
     for case, model, comp in groups:
-        r = td(case) + td(model) + td(COMPARISON_LABELS[comp])
+        if comp == VOTE_ROW:
+            r = td(case) + td(model) + td("vote: which implementation departs (the others agree)")
+            for a in ANALYSES:
+                v = votes.get((case, model, a))
+                r += (td("-", "na") if v is None else
+                      f'<td class="vote" data-vote="{esc(v.vote)}" title="{esc(v.detail)}">{esc(v.vote)}</td>')
+            rows.append(r)
+            continue
+        r = td(case) + td(model) + td(comparison_label(comp))
         for a in ANALYSES:
             c = by.get((case, model, comp, a))
             if c is None:
@@ -423,7 +468,12 @@ def _verdict_section(metrics: list[Metric], config) -> str:
         'value as a multiple of its tolerance. PASS = within tolerance, FAIL = outside, MISSING = a task it needs '
         'is absent or failed; EXCEEDS THE SMALL-ANGLE BOUND = the exact and the paper\'s small-angle kinematics '
         'differ by more than the bound: a finding about the paper\'s model, not an error of either engine. '
-        'Tolerances are listed in <a href="#metrics">the metrics section</a>.</p>'
+        'Tolerances are listed in <a href="#metrics">the metrics section</a>.'
+        + (" With two or more engines under test each pair of them is compared too, and a row of votes says per "
+           "analysis which implementation departs: the one whose every pair differs while every other pair "
+           "agrees (with three voters, the one the two others outvote); <i>all agree</i>, <i>all differ</i>, or "
+           "<i>undecided</i> (a pair with no verdict, or no single departure)." if len(config.tested) > 1 else "")
+        + "</p>"
         + table(["case", "model", "comparison", *ANALYSES], rows, attrs=' id="verdict-matrix"')
     )
     return _section("verdict", body)
@@ -508,7 +558,8 @@ def _solver_table(plan: StudyPlan, store: ResultStore) -> str:
         seen[(p.variant.engine, text)] = seen.get((p.variant.engine, text), 0) + 1
     rows = [td(engine) + td(text) + td(n) for (engine, text), n in sorted(seen.items())]
     return ("<h3>Solver settings</h3><p>As stored with each task (part of its key). The reference integrates "
-            "with its compiled classical RK4, Exudyn with its own explicit RK44; both take fixed steps "
+            "with its compiled classical RK4, each engine under test with its own default integrator (the first "
+            "of its registry entry: Exudyn's explicit RK44); the fixed-step ones take steps "
             "h = T / ceil(T / max_step_s), which divide the forcing period T = d / V, so stroboscopic samples "
             "fall on steps. Adaptive tolerances (rtol, atol) are unused by fixed-step methods.</p>"
             + table(["engine", "settings", "tasks"], rows, attrs=' id="solver-table"'))
@@ -637,10 +688,10 @@ def _bifurcation_section(plan: StudyPlan, store: ResultStore, figs: Figures, cas
                   tuple(_orbit_series(plan, store, case, model, v, "mu") for v in variants), hlines=(1.0,)),
             Panel(f"{model}: Poincaré-set distance between variants", "speed [km/h]",
                   "Hausdorff distance / motion size [-]",
-                  tuple(_metric_series(metrics, case, model, comp, "poincare") for comp in ("engine", "modelling")),
+                  tuple(_metric_series(metrics, case, model, comp.name, "poincare") for comp in c.comparisons),
                   logy=True),
             Panel(f"{model}: orbit section-point difference", "speed [km/h]", "max |dx*| / range [-]",
-                  tuple(_metric_series(metrics, case, model, comp, "orbit") for comp in ("engine", "modelling")),
+                  tuple(_metric_series(metrics, case, model, comp.name, "orbit") for comp in c.comparisons),
                   logy=True),
         ]
         body += f"<h3>{esc(model)} model</h3>" + figs.add(
@@ -683,7 +734,8 @@ def _lyapunov_section(plan: StudyPlan, store: ResultStore, figs: Figures) -> str
     c = plan.config
     body = (
         "<p>Whole-system maximum Lyapunov exponent by every method: tangent-linear QR (reference, exact Jacobian), "
-        "Benettin's two trajectories (reference/exact and Exudyn), and ln|mu_max| / T of the shot period-1 orbit "
+        f"Benettin's two trajectories (reference/exact and {esc(_engines_text(c.tested))}), and ln|mu_max| / T of "
+        "the shot period-1 orbit "
         "(Floquet, every variant). The dash-dotted black line is the slowest linear decay rate max Re(lambda) = "
         "-zeta omega of the linear modes at static equilibrium (the <code>static</code> task). Where the motion "
         "is a stable period-1 orbit that stays in contact, the wagon is a linear system forced periodically "
@@ -797,8 +849,10 @@ def _figure_set_section(plan: StudyPlan, store: ResultStore, figs: Figures, case
             f"after a short transient of {s.transient_periods} forcing periods, {s.n_periods} periods sampled "
             f"{s.samples_per_period} times per period; its Poincaré points are the still-decaying car-body "
             "transient, not an attractor (decay time below). Spectrum one-sided, "
-            f"{s.window} window over whole periods. Every variant overlaid; Exudyn at "
-            f"{', '.join(f'{v:g}' for v in c.figure_speeds(EXUDYN)) or 'no'} km/h.</p>")
+            f"{s.window} window over whole periods. Every variant overlaid; "
+            + "; ".join(f"{engine_spec(t.engine).label} at {', '.join(f'{v:g}' for v in c.figure_speeds(t)) or 'no'}"
+                        " km/h" for t in c.tested)
+            + ".</p>")
     for model in c.models_of(case):
         variants = c.variants_of(case, model)
         modes = static_modes(plan, store, case, model, REF_PAPER)
@@ -946,6 +1000,8 @@ def _poincare_spread_mm(bf: BruteForcePoint) -> float:
 def _nonlinear_one(plan: StudyPlan, store: ResultStore, figs: Figures, case: str, model: str) -> str:
     c = plan.config
     variants = c.variants_of(case, model)
+    tested = [t for t in c.tested if t in variants]
+    names = {t: engine_spec(t.engine).label for t in tested}
     loss, spread = [], []
     for v in variants:
         for role, label, mk in (("bf_short", "short transient", None), ("bf_settled", "settled", "d")):
@@ -1001,10 +1057,10 @@ def _nonlinear_one(plan: StudyPlan, store: ResultStore, figs: Figures, case: str
         v = p.speed_kmh
         bf = ok_result(store, p, BruteForcePoint)
         st = ok_result(store, plan.find(case, model, REF_EXACT, "bf_settled", v), BruteForcePoint)
-        ex = ok_result(store, plan.find(case, model, EXUDYN, "bf_short", v), BruteForcePoint)
+        ex = [ok_result(store, plan.find(case, model, t, "bf_short", v), BruteForcePoint) for t in tested]
         tan = ok_result(store, plan.find(case, model, REF_EXACT, "lyap_tangent", v), LyapunovResult)
         ben = ok_result(store, plan.find(case, model, REF_EXACT, "lyap_benettin", v), LyapunovResult)
-        bex = ok_result(store, plan.find(case, model, EXUDYN, "lyap_benettin", v), LyapunovResult)
+        bex = [ok_result(store, plan.find(case, model, t, "lyap_benettin", v), LyapunovResult) for t in tested]
         orbit = orbit_of(store, plan.find(case, model, REF_EXACT, "orbit", v))
         r = regime_for(plan, store, case, model, REF_EXACT, v, "bf_settled" if st is not None else "bf_short")
         loss_frac = float(np.max(bf.contact_loss_fraction)) if bf is not None else math.nan
@@ -1018,17 +1074,18 @@ def _nonlinear_one(plan: StudyPlan, store: ResultStore, figs: Figures, case: str
 
         rows.append(
             td(f"{v:g}") + num(loss_frac)
-            + num(float(np.max(ex.contact_loss_fraction)) if ex is not None else math.nan)
+            + "".join(num(float(np.max(x.contact_loss_fraction)) if x is not None else math.nan) for x in ex)
             + num(_poincare_spread_mm(bf) if bf is not None else math.nan)
             + num(_poincare_spread_mm(st) if st is not None else math.nan)
             + td(("settled" if st.brute.settled else "cap reached") if st is not None else "")
             + td(f"{_regime_text(r)} ({r.message})" if r is not None and r.message else _regime_text(r))
-            + mle_cells(tan) + mle_cells(ben) + mle_cells(bex)
+            + mle_cells(tan) + mle_cells(ben) + "".join(mle_cells(x) for x in bex)
             + num(float(np.abs(orbit.orbit.multipliers[0])) if orbit is not None else math.nan))
     table_html = table(
-        ["speed [km/h]", "contact loss (ref)", "contact loss (Exudyn)", "spread short [mm]", "spread settled [mm]",
-         "settled column", "regime (ref/exact)", "MLE tangent [1/s]", "+-", "MLE Benettin ref [1/s]", "+-",
-         "MLE Benettin Exudyn [1/s]", "+-", "|mu|max orbit"], rows, attrs=f' id="nonlinear-table-{esc(case)}-{model}"')
+        ["speed [km/h]", "contact loss (ref)", *(f"contact loss ({names[t]})" for t in tested), "spread short [mm]",
+         "spread settled [mm]", "settled column", "regime (ref/exact)", "MLE tangent [1/s]", "+-",
+         "MLE Benettin ref [1/s]", "+-", *(x for t in tested for x in (f"MLE Benettin {names[t]} [1/s]", "+-")),
+         "|mu|max orbit"], rows, attrs=f' id="nonlinear-table-{esc(case)}-{model}"')
     found = (f"<b>Chaos</b> (settled Poincaré points not periodic and a positive MLE beyond its uncertainty) at "
              f"{', '.join(f'{v:g}' for v in chaotic)} km/h." if chaotic else
              "<b>No chaos found</b>: at no speed of the grid is the settled motion non-periodic with a positive "
@@ -1047,7 +1104,8 @@ def _nonlinear_section(plan: StudyPlan, store: ResultStore, figs: Figures, metri
         return _section("nonlinear", "<p>No nonlinear case is part of this study.</p>")
     bs, bst = c.role_settings("bf_short"), c.role_settings("bf_settled")
     body = ("<p>Cases where the Hertz contact can open: the empty wagon (static wheel loads ~55 kN instead of "
-            "2.2 MN). They run on reference/exact and Exudyn (the paper's small-angle kinematics is a separate "
+            f"2.2 MN). They run on reference/exact and {esc(_engines_text(c.tested))} (the paper's small-angle "
+            "kinematics is a separate "
             "question, answered for the paper case). Per speed: the short-transient brute-force column "
             f"({bs.transient_periods} periods), the settled one (until the points repeat to "
             f"{bst.settle_tol:g} of the motion's size, at most {bst.max_transient_periods} "
@@ -1056,10 +1114,12 @@ def _nonlinear_section(plan: StudyPlan, store: ResultStore, figs: Figures, metri
             "orbit's Floquet exponent). Spread = max - min of the car body's z at t = nT: 0 for period-1.</p>")
     for case in cases:
         body += f"<h3>{esc(case.name)}</h3><p class='note'>{esc(case.params.description)}</p>"
-        exu = [m for m in c.models_of(case.name) if c.runs_model(case.name, m, EXUDYN)]
-        body += (f"<p class='note'>Exudyn runs the {', '.join(exu)} model at "
-                 f"{', '.join(f'{v:g}' for v in c.speeds(case.name, EXUDYN, 'bf_short'))} km/h.</p>" if exu else
-                 "<p class='note'>Exudyn does not run this case (cost); reference/exact only.</p>")
+        for t in c.tested:
+            label = esc(engine_spec(t.engine).label)
+            runs = [m for m in c.models_of(case.name) if c.runs_model(case.name, m, t)]
+            body += (f"<p class='note'>{label} runs the {', '.join(runs)} model at "
+                     f"{', '.join(f'{v:g}' for v in c.speeds(case.name, t, 'bf_short'))} km/h.</p>" if runs else
+                     f"<p class='note'>{label} does not run this case (cost); reference/exact only.</p>")
         for model in c.models_of(case.name):
             body += _nonlinear_one(plan, store, figs, case.name, model)
         body += _statistics_table(case.name, metrics)
@@ -1111,13 +1171,16 @@ def _fd_steps_body(plan: StudyPlan, store: ResultStore) -> str:
                     rows, attrs=' id="fd-steps"'))
 
 
-def _metrics_section(metrics: list[Metric], fd_steps_body: str = "") -> str:
-    tol_rows = [td(k) + num(ENGINE_TOL[k]) + num(MODELLING_TOL[k]) for k in ENGINE_TOL]
+def _metrics_section(metrics: list[Metric], tested: tuple[Variant, ...], fd_steps_body: str = "") -> str:
+    specs = [engine_spec(t.engine) for t in tested]
+    tol_rows = [td(k) + "".join(num(spec.tolerances.of(k)) for spec in specs) + num(MODELLING_TOL[k])
+                for k in EngineTolerances.keys()]
     tol_rows.append(td("floquet (FD method: reference FD-central vs tangent)") + num(METHOD_TOL["floquet"])
-                    + td(""))
-    tol_rows.append(td("mle") + td(f"{MLE_SIGMAS:g} sigma + {MLE_FLOOR_PER_S:g} 1/s")
-                    + td(f"{MLE_SIGMAS:g} sigma + {MLE_FLOOR_PER_S:g} 1/s"))
-    tol_rows.append(td("regime, bifurcation_speeds") + td("exact agreement") + td("exact agreement"))
+                    + "".join(td("") for _ in specs[1:]) + td(""))
+    mle = f"{MLE_SIGMAS:g} sigma + {MLE_FLOOR_PER_S:g} 1/s"
+    tol_rows.append(td("mle") + "".join(td(mle) for _ in specs) + td(mle))
+    tol_rows.append(td("regime, bifurcation_speeds") + "".join(td("exact agreement") for _ in specs)
+                    + td("exact agreement"))
     def row(m: Metric) -> str:
         return (td(m.case) + td(m.model) + td(m.comparison) + td(m.analysis) + td(m.name)
                 + td("" if math.isnan(m.speed_kmh) else f"{m.speed_kmh:g}") + num(m.value) + num(m.tolerance)
@@ -1131,9 +1194,12 @@ def _metrics_section(metrics: list[Metric], fd_steps_body: str = "") -> str:
     ranked = sorted(metrics, key=lambda m: -(_ratio(m) if math.isfinite(_ratio(m)) else math.inf)
                     if m.verdict != NOT_APPLICABLE else 0.0)
     rows = [row(m) for m in metrics]
-    body = ("<h3>Tolerances</h3><p>Engine: Exudyn vs reference/exact. Modelling: reference/exact vs reference/paper. "
-            "Sources are stated in <code>comparison/study/metrics.py</code>.</p>"
-            + table(["analysis", "engine tolerance", "modelling tolerance"], tol_rows)
+    body = ("<h3>Tolerances</h3><p>Engine: each engine under test vs reference/exact, with the bounds of its "
+            "registry entry (<code>comparison/pipeline/registry.py</code>); two engines under test against each "
+            "other: the sum of their bounds. Modelling: reference/exact vs reference/paper "
+            "(<code>comparison/study/metrics.py</code>). Each bound's source is stated beside it.</p>"
+            + table(["analysis", *(f"engine tolerance ({spec.label})" for spec in specs), "modelling tolerance"],
+                    tol_rows)
             + fd_steps_body
             + f"<h3>The {min(WORST_ROWS, len(metrics))} worst metrics</h3>"
             + table(header, [row(m) for m in ranked[:WORST_ROWS]], attrs=' id="worst-metrics"')

@@ -13,11 +13,12 @@ from collections.abc import Callable
 
 import numpy as np
 
+from comparison.pipeline.registry import engine_spec
 from comparison.pipeline.runners import OrbitPoint
 from comparison.pipeline.store import ResultStore
-from comparison.study.config import FULL_KIND, REF_EXACT, TESTED
+from comparison.study.config import FULL_KIND, REF_EXACT, Variant, comparison_kind
 from comparison.study.metrics import Metric, ok_result
-from comparison.study.plan import StudyPlan
+from comparison.study.plan import StudyPlan, load
 from reports.figures import Panel, Series
 from wagon.layout import layout as wagon_layout
 from wagon.model import dof_names
@@ -49,16 +50,32 @@ def _roll_ptp(point: OrbitPoint, body: str) -> float:
     return float(point.profile.peak_to_peak[dof_names(FULL_KIND).index(f"{body}_roll")]) * MRAD_PER_RAD
 
 
-def _metric_rows(metrics: list[Metric], td, num, comparisons: tuple[str, ...]) -> list[str]:
+def _metric_rows(metrics: list[Metric], td, num, kinds: tuple[str, ...]) -> list[str]:
+    """Table rows of the full model's metrics of the comparison ``kinds`` (``engine`` is every engine's)."""
     rows = []
     for m in metrics:
-        if m.model != FULL_KIND or m.comparison not in comparisons:
+        if m.model != FULL_KIND or comparison_kind(m.comparison) not in kinds:
             continue
         rows.append(td(m.case) + td(m.comparison) + td(m.analysis) + td(m.name)
                     + td("" if math.isnan(m.speed_kmh) else f"{m.speed_kmh:g}") + num(m.value) + num(m.tolerance)
                     + f'<td class="{m.verdict.replace("/", "")}">{html.escape(m.verdict.upper())}</td>'
                     + td(m.detail))
     return rows
+
+
+def _tested_orbits_text(plan: StudyPlan, store: ResultStore, v: Variant) -> str:
+    """What an engine under test computes of the full model, with the wall time its stored orbits took."""
+    orbits = sorted(plan.select(model=FULL_KIND, variant=v, role="orbit"), key=lambda p: p.speed_kmh)
+    text = f"{v.label} computes the static state, the modes and a 20 s record"
+    if not orbits:
+        return text + ", and no orbit of the full model in this study. "
+    walls = [e.wall_s for e in (load(store, p) for p in orbits) if e is not None and e.ok]
+    method = ("exact tangent" if engine_spec(v.engine).has_exact_tangent else
+              "central-difference monodromy: 2 n + 1 copies of the 17-DOF wagon per Newton iteration")
+    took = (f"; the stored shooting took {', '.join(f'{w:.0f}' for w in walls)} s of wall time "
+            "(benchmarks workload 8 breaks the step down)" if walls else "")
+    return (f"{text}, and shoots the orbit at {', '.join(f'{p.speed_kmh:g}' for p in orbits)} km/h only "
+            f"({method}{took}). ")
 
 
 def _shape_panels(plan: StudyPlan, store: ResultStore) -> list[Panel]:
@@ -110,15 +127,7 @@ def full_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fi
             "The 3D data (roll and yaw inertias, lateral spacings) are assumptions: the paper has none. On identical "
             "rails it must reproduce the half model exactly, roll staying zero; on the unequal-rail presets the rails "
             "excite roll. The reference shoots its orbits (exact tangent) over the grid. "
-            + "".join(f"{v.label} computes the static state, the modes and a 20 s record, and "
-                      + (f"shoots the orbit at {', '.join(f'{x:g}' for x in speeds)} km/h only" if speeds else
-                         "no orbit of the full model in this study")
-                      + ": its central-difference shooting of 17 DOF integrates 69 copies per Newton iteration, "
-                      "about 200 s per speed on 2 cores (the tree-structured bodies' markers dominate the step; "
-                      "benchmarks workload 8). "
-                      for v in TESTED if v in [r.variant for r in c.variants]
-                      for speeds in [sorted({p.speed_kmh for p in plan.select(model=FULL_KIND, variant=v,
-                                                                                 role="orbit")})])
+            + "".join(_tested_orbits_text(plan, store, v) for v in c.tested)
             + "</p>")
     rows = _metric_rows(metrics, td, num, ("reduction",))
     if rows:

@@ -2,7 +2,7 @@
 
 On identical rails nothing excites roll, so the full wagon must reproduce the half wagon: every left/right
 pair carries half the planar force and roll stays exactly zero. On unequal rails Exudyn is checked against
-the reference's exact kinematics at the planar engine tolerances (comparison/study/metrics.py ENGINE_TOL).
+the reference's exact kinematics at the planar engine tolerances (the engine's registry entry, EngineTolerances).
 """
 
 import math
@@ -15,7 +15,8 @@ import pytest
 import mbs_models
 import reference_ode
 from comparison.dynamics.orbits import first_periodic_section, seed_from_static, shoot_orbit
-from comparison.study.metrics import ENGINE_TOL, relative_max_difference
+from comparison.pipeline.registry import engine_spec
+from comparison.study.metrics import relative_max_difference
 from mbs_models.planar import PlanarSystem
 from mbs_models.solver import ChunkSolver, StepGrid, silent_settings
 from mbs_models.spatial import SpatialSystem
@@ -26,6 +27,9 @@ from wagon.track import wagon_track
 
 PARAMS = load_preset("paper")
 SPEED = 100 / 3.6  # m/s, the paper's headline speed
+
+#: Exudyn's engine tolerances (its registry entry).
+TOL = engine_spec("exudyn").tolerances
 
 
 @pytest.fixture(scope="module")
@@ -195,7 +199,7 @@ def test_constrained_rigid_body_under_an_explicit_solver_is_not_the_constrained_
     eliminated = np.linalg.solve(mass, f)[free]  # what the explicit solver integrates
     error = abs(eliminated[1] - constrained[1]) / abs(constrained[1])
     print(f"roll acceleration of the eliminated rigid body: relative error {error:.3g}")
-    assert error > 100 * ENGINE_TOL["time_history"]
+    assert error > 100 * TOL.time_history
 
 
 # -- the 3D system on a planar layout ----------------------------------------------------------------------
@@ -227,7 +231,7 @@ def test_static_equilibrium_reduces_to_the_half_wagon(full, half):
     eq_f, eq_h = full.static_equilibrium(), half.static_equilibrium()
     assert eq_f.status.ok and eq_h.status.ok, (eq_f.message, eq_h.message)
     sym = _symmetric(full)[: half.n_dof]
-    # round-off of two Newton solutions (measured 2e-15 m); ENGINE_TOL["static"] is 1e-8 relative
+    # round-off of two Newton solutions (measured 2e-15 m); TOL.static is 1e-8 relative
     np.testing.assert_allclose(eq_f.q[sym], eq_h.q, rtol=1e-12, atol=1e-14)
     assert np.abs(eq_f.q[_roll(full)[: 7]]).max() <= 1e-14
     pairs = eq_f.contact_forces[0::2] + eq_f.contact_forces[1::2]
@@ -246,7 +250,7 @@ def test_modes_contain_the_half_modes_and_seven_roll_modes(full, half):
     # ENGINE_TOL for modes (Exudyn's linearisation differentiates numerically, ~1e-7 relative)
     lam_f = np.sort_complex(m_f.eigenvalues[symmetric])
     lam_h = np.sort_complex(m_h.eigenvalues)
-    np.testing.assert_allclose(lam_f, lam_h, rtol=ENGINE_TOL["modes_frequency"])
+    np.testing.assert_allclose(lam_f, lam_h, rtol=TOL.modes_frequency)
     assert np.abs(m_f.shapes[np.ix_(sym, ~symmetric)]).max() < 1e-6  # the roll modes do not bounce or pitch
 
 
@@ -302,10 +306,10 @@ def test_unequal_rails_static_and_modes_match_reference_exact(unequal):
     eq_x, eq_r = exu_model.static_equilibrium(), ref.static_equilibrium()
     assert eq_x.status.ok and eq_r.status.ok, (eq_x.message, eq_r.message)
     scale = np.abs(eq_r.q).max()
-    assert np.abs(eq_x.q - eq_r.q).max() <= ENGINE_TOL["static"] * scale
+    assert np.abs(eq_x.q - eq_r.q).max() <= TOL.static * scale
     m_x, m_r = exu_model.linear_modes(), ref.linear_modes()
-    np.testing.assert_allclose(m_x.frequencies_hz, m_r.frequencies_hz, rtol=ENGINE_TOL["modes_frequency"])
-    np.testing.assert_allclose(m_x.damping_ratios, m_r.damping_ratios, atol=ENGINE_TOL["modes_damping"])
+    np.testing.assert_allclose(m_x.frequencies_hz, m_r.frequencies_hz, rtol=TOL.modes_frequency)
+    np.testing.assert_allclose(m_x.damping_ratios, m_r.damping_ratios, atol=TOL.modes_damping)
 
 
 @pytest.mark.slow
@@ -319,7 +323,7 @@ def test_unequal_rails_20s_run_matches_reference_exact_and_rolls(unequal):
     scale = np.abs(tr_r.y).max(axis=0)
     err = np.abs(tr_x.y - tr_r.y).max(axis=0) / np.maximum(scale, 1e-300)
     print(f"20 s engine error, max over coordinates (of each one's range): {err.max():.3g}")
-    assert err.max() <= ENGINE_TOL["time_history"]
+    assert err.max() <= TOL.time_history
     assert np.abs(tr_x.y[:, _roll(exu_model)[:7]]).max() > 1e-6  # roll is excited [rad]
 
 
@@ -346,6 +350,6 @@ def test_unequal_rails_orbit_and_floquet_multipliers_match_reference_exact(unequ
     orbit_error = relative_max_difference(ox.poincare_state, orr.poincare_state, np.ptp(profile.y, axis=0))
     floquet_error = match_multipliers(ox.multipliers, orr.multipliers)
     print(f"orbit {orbit_error:.3g} of range, multipliers {floquet_error:.3g}")
-    assert orbit_error <= ENGINE_TOL["orbit"]
-    assert floquet_error <= ENGINE_TOL["floquet"]
+    assert orbit_error <= TOL.orbit
+    assert floquet_error <= TOL.floquet
     assert np.max(np.abs(orr.poincare_state[_roll(ref)[:7]])) > 1e-6  # a rolling orbit

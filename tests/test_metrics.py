@@ -18,6 +18,9 @@ from comparison.study.metrics import (
 )
 from wagon.model import Status
 
+#: The engine-error comparison of Exudyn.
+ENG = "engine:exudyn"
+
 
 def test_hausdorff_of_shifted_sets_is_the_shift():
     a = np.array([[0.0, 0.0], [1.0, 0.0]])
@@ -72,7 +75,7 @@ def test_verdicts_and_matrix():
     assert verdict_of(1.0, 1.0) == "pass" and verdict_of(1.5, 1.0) == "fail" and verdict_of(math.nan, 1) == "missing"
 
     def m(value, tol, speed):
-        return Metric("paper", "quarter", "engine", "orbit", "x", speed, value, tol, "-", verdict_of(value, tol), "",
+        return Metric("paper", "quarter", ENG, "orbit", "x", speed, value, tol, "-", verdict_of(value, tol), "",
                       "a", "b")
 
     cells = verdict_matrix([m(0.5, 1.0, 60.0), m(2.0, 1.0, 70.0), m(math.nan, 1.0, 80.0)])
@@ -83,8 +86,8 @@ def test_verdicts_and_matrix():
 def test_information_only_metrics_do_not_decide_a_verdict():
     from comparison.study.metrics import NOT_APPLICABLE
 
-    info = Metric("c", "quarter", "engine", "poincare", "x", 170.0, 0.5, math.inf, "-", NOT_APPLICABLE, "", "a", "b")
-    ok = Metric("c", "quarter", "engine", "poincare", "x", 100.0, 0.5, 1.0, "-", "pass", "", "a", "b")
+    info = Metric("c", "quarter", ENG, "poincare", "x", 170.0, 0.5, math.inf, "-", NOT_APPLICABLE, "", "a", "b")
+    ok = Metric("c", "quarter", ENG, "poincare", "x", 100.0, 0.5, 1.0, "-", "pass", "", "a", "b")
     (cell,) = verdict_matrix([info, ok])
     # the chaotic speed's trajectory distance (no tolerance can test it) is left out of the cell
     assert (cell.verdict, cell.n_pass, cell.n_total) == ("pass", 1, 1)
@@ -96,7 +99,7 @@ def test_a_modelling_difference_beyond_its_bound_is_a_finding_not_a_failure():
     from comparison.study.metrics import EXCEEDS, FAIL, MISSING, PASS
 
     # the same numbers: an engine difference beyond tolerance fails; a modelling one "exceeds the bound"
-    assert verdict_of(1.5, 1.0, "engine") == FAIL and verdict_of(1.5, 1.0, "method") == FAIL
+    assert verdict_of(1.5, 1.0, ENG) == FAIL and verdict_of(1.5, 1.0, "method") == FAIL
     assert verdict_of(1.5, 1.0, "modelling") == EXCEEDS
     assert verdict_of(0.5, 1.0, "modelling") == PASS and verdict_of(math.nan, 1.0, "modelling") == MISSING
 
@@ -112,12 +115,15 @@ def test_a_modelling_difference_beyond_its_bound_is_a_finding_not_a_failure():
 
 
 def test_exudyn_floquet_exponent_is_compared_with_the_same_monodromy_method():
-    from comparison.study.config import EXUDYN, REF_EXACT
+    from comparison.study.config import REF_EXACT, Variant
     from comparison.study.metrics import same_method_baseline
 
     exact, fd = object(), object()
-    assert same_method_baseline(EXUDYN, exact, fd) is fd  # FD-central vs FD-central: the FD error cancels
-    assert same_method_baseline(REF_EXACT, exact, fd) is exact
+    exudyn = Variant("exudyn", "exact")
+    assert same_method_baseline(exudyn, REF_EXACT, exact, fd) is fd  # FD-central vs FD-central: the FD error cancels
+    assert same_method_baseline(REF_EXACT, REF_EXACT, exact, fd) is exact
+    # two engines without an exact tangent meet directly: both are central differences
+    assert same_method_baseline(exudyn, Variant("exudyn", "exact"), exact, fd) is exact
 
 
 def _criteria(wz: float, unloading: float):
@@ -144,14 +150,16 @@ def test_criteria_difference_and_spread_are_the_largest_over_points_wheels_and_p
 
 
 def test_ride_criteria_are_compared_with_the_noise_floor_only_where_the_motion_diverges():
-    from comparison.study.config import REF_EXACT, TESTED
-    from comparison.study.metrics import ENGINE_TOL, FAIL, MISSING, PASS, _ride_criteria_vs_floor
+    from comparison.pipeline.registry import engine_spec
+    from comparison.study.config import REF_EXACT, Variant
+    from comparison.study.metrics import FAIL, MISSING, PASS, _ride_criteria_vs_floor
 
-    tol = ENGINE_TOL["criteria"]
+    tol = engine_spec("exudyn").tolerances.criteria
     base = _criteria(2.0, 0.2)
 
     def verdicts(test, runs):
-        rows = _ride_criteria_vs_floor("c", "quarter", "engine", TESTED[0], REF_EXACT, 100.0, test, base, runs)
+        rows = _ride_criteria_vs_floor("c", "quarter", ENG, Variant("exudyn", "exact"),
+                                      REF_EXACT, 100.0, test, base, runs)
         return [r.verdict for r in rows]
 
     same = _criteria(2.0 * (1 + 0.1 * tol), 0.2)
@@ -163,3 +171,72 @@ def test_ride_criteria_are_compared_with_the_noise_floor_only_where_the_motion_d
     steady = [base, _criteria(2.0 * (1 + 0.1 * tol), 0.2), _criteria(2.0, 0.2)]
     assert verdicts(off, steady) == [FAIL, PASS]  # the runs agree: the motion does not diverge
     assert verdicts(off, None) == [MISSING, PASS]
+
+
+def _cell(comparison: str, verdict: str, analysis: str = "orbit"):
+    from comparison.study.metrics import MatrixCell
+
+    return MatrixCell("paper", "quarter", comparison, analysis, verdict, 1, 1, 0.5)
+
+
+def test_the_vote_names_the_implementation_the_others_outvote():
+    from comparison.study.metrics import (
+        ALL_AGREE,
+        ALL_DIFFER,
+        FAIL,
+        MISSING,
+        NOT_APPLICABLE,
+        PASS,
+        UNDECIDED,
+        vote_matrix,
+    )
+
+    def vote(ref_a: str, ref_b: str, a_b: str) -> str:
+        cells = [_cell("engine:a", ref_a), _cell("engine:b", ref_b), _cell("cross:a:b", a_b)]
+        (v,) = vote_matrix(cells, "reference", ["a", "b"])
+        return v.vote
+
+    assert vote(PASS, PASS, PASS) == ALL_AGREE
+    assert vote(PASS, FAIL, FAIL) == "b departs"
+    assert vote(FAIL, PASS, FAIL) == "a departs"
+    # the two engines under test agree with each other and not with the reference
+    assert vote(FAIL, FAIL, PASS) == "reference departs"
+    assert vote(FAIL, FAIL, FAIL) == ALL_DIFFER
+    # each within its tolerance of the reference but not of each other: no single departure
+    assert vote(PASS, PASS, FAIL) == UNDECIDED
+    assert vote(PASS, MISSING, FAIL) == UNDECIDED
+    assert vote(NOT_APPLICABLE, NOT_APPLICABLE, NOT_APPLICABLE) == NOT_APPLICABLE
+
+
+def test_no_vote_with_one_engine_under_test_and_votes_per_group():
+    from comparison.study.metrics import FAIL, PASS, vote_matrix
+
+    assert vote_matrix([_cell("engine:a", FAIL)], "reference", ["a"]) == []
+    cells = [_cell(c, v, a) for a, verdicts in (("orbit", (PASS, FAIL, FAIL)), ("static", (PASS, PASS, PASS)))
+             for c, v in zip(("engine:a", "engine:b", "cross:a:b"), verdicts, strict=True)]
+    cells.append(_cell("modelling", FAIL))  # another comparison never votes
+    votes = {v.analysis: v for v in vote_matrix(cells, "reference", ["a", "b"])}
+    assert votes["orbit"].vote == "b departs" and votes["static"].vote == "all agree"
+    assert "engine:b fail" in votes["orbit"].detail
+
+
+def test_tolerances_are_each_engines_and_their_sum_between_two_engines(monkeypatch):
+    import dataclasses
+
+    import pytest
+
+    from comparison.pipeline import registry
+    from comparison.pipeline.registry import EngineTolerances
+    from comparison.study.metrics import MODELLING_TOL, tolerance_of
+
+    exudyn = registry.ENGINES["exudyn"]
+    monkeypatch.setitem(registry.ENGINES, "other", dataclasses.replace(
+        exudyn, name="other", tolerances=EngineTolerances(orbit=3.0e-6)))
+    assert tolerance_of("engine:exudyn", "orbit") == exudyn.tolerances.orbit == 1.0e-6
+    assert tolerance_of("engine:other", "orbit") == 3.0e-6
+    assert tolerance_of("cross:exudyn:other", "orbit") == 4.0e-6
+    assert tolerance_of("modelling", "orbit") == MODELLING_TOL["orbit"]
+    with pytest.raises(KeyError, match="expected one of static"):
+        tolerance_of("engine:exudyn", "orbits")
+    with pytest.raises(ValueError, match=r"tolerances\.floquet: expected a positive number"):
+        EngineTolerances(floquet=-1.0)

@@ -7,12 +7,12 @@ import dataclasses
 import pytest
 
 from comparison.study.config import (
-    EXUDYN,
     REF_EXACT,
     REF_PAPER,
     ROLES,
     TINY_SIZING,
     RoleRun,
+    Variant,
     VariantRuns,
     build_config,
     default_config,
@@ -21,6 +21,8 @@ from comparison.study.config import (
     tiny_config,
 )
 from comparison.study.plan import plan_study
+
+EXUDYN = Variant("exudyn", "exact")
 
 
 def test_plans_are_pure_and_keys_stable():

@@ -31,7 +31,6 @@ from comparison.pipeline.runners import BruteForcePoint, OrbitPoint, RosensteinP
 from comparison.pipeline.store import ResultStore
 from comparison.study.claims import AMPLITUDE_REL_TOL, PAPER_AMPLITUDES_MM, paper_claims
 from comparison.study.config import (
-    EXUDYN,
     REF_EXACT,
     REF_PAPER,
     STATIC_PLACEHOLDER_KMH,
@@ -69,6 +68,11 @@ SIZING = dataclasses.replace(TINY_SIZING, grid_kmh=(60.0, SPEED), settled_speeds
 #: Every analysis the engine comparison reports (comparison.study.metrics.ANALYSES); each must have rows here.
 ENGINE_ANALYSES = ("static", "modes", "time_history", "poincare", "regime", "orbit", "floquet", "mle",
                    "bifurcation_speeds", "criteria")
+
+#: The engine under test in these studies.
+EXUDYN = Variant("exudyn", "exact")
+#: Its engine-error comparison.
+ENG = "engine:exudyn"
 
 
 @dataclass(frozen=True)
@@ -141,7 +145,7 @@ def _table(metrics: list[Metric]) -> str:
 
 
 def test_every_engine_metric_passes_on_the_tiny_study(baseline):
-    engine = [m for m in baseline if m.comparison == "engine"]
+    engine = [m for m in baseline if m.comparison == ENG]
     assert {m.analysis for m in engine} == set(ENGINE_ANALYSES), _table(engine)
     assert all(m.test == EXUDYN.label and m.baseline == REF_EXACT.label for m in engine)
     bad = [m for m in engine if not (m.verdict == PASS or (m.verdict == NOT_APPLICABLE and m.detail))]
@@ -200,16 +204,16 @@ def _exponent(r: LyapunovResult) -> LyapunovResult:
 @pytest.mark.parametrize(
     ("variant", "role", "cls", "change", "fails"),
     [
-        (EXUDYN, "static", StaticModesResult, _static_q, {("engine", "static", "")}),
-        (EXUDYN, "static", StaticModesResult, _frequencies, {("engine", "modes", "")}),
-        (EXUDYN, "signals", SignalsResult, _signals, {("engine", "time_history", "")}),
-        (EXUDYN, "bf_short", BruteForcePoint, _poincare, {("engine", "poincare", "")}),
-        (EXUDYN, "orbit", OrbitPoint, _section_point, {("engine", "orbit", "")}),
-        (EXUDYN, "orbit", OrbitPoint, _smallest_multiplier, {("engine", "floquet", "")}),
-        (EXUDYN, "lyap_benettin", LyapunovResult, _exponent, {("engine", "mle", "benettin")}),
+        (EXUDYN, "static", StaticModesResult, _static_q, {(ENG, "static", "")}),
+        (EXUDYN, "static", StaticModesResult, _frequencies, {(ENG, "modes", "")}),
+        (EXUDYN, "signals", SignalsResult, _signals, {(ENG, "time_history", "")}),
+        (EXUDYN, "bf_short", BruteForcePoint, _poincare, {(ENG, "poincare", "")}),
+        (EXUDYN, "orbit", OrbitPoint, _section_point, {(ENG, "orbit", "")}),
+        (EXUDYN, "orbit", OrbitPoint, _smallest_multiplier, {(ENG, "floquet", "")}),
+        (EXUDYN, "lyap_benettin", LyapunovResult, _exponent, {(ENG, "mle", "benettin")}),
         # the baseline's FD orbit is both the engine's Floquet reference and the FD method row's subject
         (REF_EXACT, "orbit_fd", OrbitPoint, _smallest_multiplier,
-         {("engine", "floquet", ""), ("method", "floquet", "")}),
+         {(ENG, "floquet", ""), ("method", "floquet", "")}),
     ],
     ids=["static-q", "modes", "time-history", "poincare", "section-point", "multipliers", "benettin", "fd-orbit"],
 )
@@ -240,14 +244,14 @@ def _raised(store: ResultStore, planned: PlannedTask) -> None:
 @pytest.mark.parametrize(
     ("variant", "role", "missing"),
     [
-        (EXUDYN, "static", {("engine", "static", ""), ("engine", "modes", "")}),
-        (EXUDYN, "signals", {("engine", "time_history", "")}),
-        (EXUDYN, "bf_short", {("engine", "poincare", ""), ("engine", "regime", "")}),
-        (EXUDYN, "lyap_benettin", {("engine", "mle", "benettin")}),
+        (EXUDYN, "static", {(ENG, "static", ""), (ENG, "modes", "")}),
+        (EXUDYN, "signals", {(ENG, "time_history", "")}),
+        (EXUDYN, "bf_short", {(ENG, "poincare", ""), (ENG, "regime", "")}),
+        (EXUDYN, "lyap_benettin", {(ENG, "mle", "benettin")}),
         # the orbit's profile carries its railway criteria
-        (EXUDYN, "orbit", {("engine", "orbit", ""), ("engine", "floquet", ""), ("engine", "mle", "floquet"),
-                           ("engine", "criteria", "")}),
-        (REF_EXACT, "orbit_fd", {("engine", "floquet", ""), ("engine", "mle", "floquet"), ("method", "floquet", "")}),
+        (EXUDYN, "orbit", {(ENG, "orbit", ""), (ENG, "floquet", ""), (ENG, "mle", "floquet"),
+                           (ENG, "criteria", "")}),
+        (REF_EXACT, "orbit_fd", {(ENG, "floquet", ""), (ENG, "mle", "floquet"), ("method", "floquet", "")}),
     ],
     ids=["static", "signals", "bf_short", "benettin", "orbit", "fd-orbit"],
 )
@@ -257,7 +261,7 @@ def test_a_missing_task_makes_its_metrics_missing(study, baseline, tmp_path, var
     after = compute_metrics(study.plan, store)
     changed = _changed_groups(baseline, after)
     # bifurcation_speeds reads the orbits too; its missing-orbit verdict is the test below
-    assert changed - {("engine", "bifurcation_speeds", "")} == missing, _table(after)
+    assert changed - {(ENG, "bifurcation_speeds", "")} == missing, _table(after)
     for g in missing:
         rows = _rows(after, g)
         assert rows and all(m.verdict == MISSING and math.isnan(m.value) for m in rows), _table(rows)
@@ -266,7 +270,7 @@ def test_a_missing_task_makes_its_metrics_missing(study, baseline, tmp_path, var
 def test_a_missing_orbit_makes_the_bifurcation_comparison_missing(study, tmp_path):
     store = _copy(study, tmp_path)
     _absent(store, _planned(study.plan, EXUDYN, "orbit"))
-    (row,) = _rows(compute_metrics(study.plan, store), ("engine", "bifurcation_speeds", ""))
+    (row,) = _rows(compute_metrics(study.plan, store), (ENG, "bifurcation_speeds", ""))
     assert row.verdict == MISSING, _table([row])
 
 
@@ -381,7 +385,7 @@ def test_compare_writes_the_metrics_of_its_store_and_exits_by_the_engine_verdict
     printed = capsys.readouterr().out
     rows = _csv_rows(out / "metrics.csv")
     assert rows and "verdict" in rows[0]
-    engine = [r for r in rows if r["comparison"] == "engine"]
+    engine = [r for r in rows if r["comparison"] == ENG]
     assert {r["analysis"] for r in engine} == set(ENGINE_ANALYSES)
     assert all(r["verdict"] in (PASS, NOT_APPLICABLE) for r in engine), [r for r in engine if r["verdict"] != PASS]
     assert f"metrics: {(out / 'metrics.csv').resolve()} ({len(rows)} rows)" in printed
@@ -401,4 +405,4 @@ def test_compare_writes_the_metrics_of_its_store_and_exits_by_the_engine_verdict
     assert re.search(r"engine\s+static\s+FAIL\s+1/2", printed), printed
     failed = [r for r in _csv_rows(out / "metrics.csv") if r["verdict"] == FAIL]
     assert [(r["comparison"], r["analysis"], r["name"]) for r in failed] == [
-        ("engine", "static", "max |dq| / |q| (static displacements)")]
+        (ENG, "static", "max |dq| / |q| (static displacements)")]

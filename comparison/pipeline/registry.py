@@ -11,12 +11,62 @@ plus one entry here; nothing else in ``comparison`` or ``reports`` names an engi
 from __future__ import annotations
 
 import importlib
+import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from wagon.model import MODEL_KINDS, Model, SolverSettings
 from wagon.parameters import WagonParameters
+
+
+@dataclass(frozen=True)
+class EngineTolerances:
+    """How far an engine under test may be from the baseline in the same kinematics (``value <= tolerance``).
+
+    Each field bounds one family of engine-error metrics (``comparison.study.metrics``); all are relative or
+    dimensionless as those metrics state: the static state and wheel loads (of their size), natural frequencies
+    (relative), damping ratios (absolute), a time history, a Poincaré set and an orbit's section point (of the
+    motion's range), Floquet multipliers (absolute, matched), railway criteria (relative Sperling, absolute
+    dQ/Q0). The defaults are those of an engine that integrates the same equations with RK4 at the study's step
+    (h <= 1e-4 s dividing T): the cross-validation of the Exudyn wagon agreed with the reference to ~5e-12 of the
+    range over 20 s, and 1e-6 allows round-off amplified over the longer runs (up to ~100 s) while still failing
+    any modelling error (the smallest known, paper vs exact kinematics, is ~1e-3).
+    """
+
+    static: float = 1.0e-8  # Newton residuals ~1e-12 of the weight in both engines
+    modes_frequency: float = 1.0e-5  # an engine's modes by numerical differentiation of its residual (~1e-7 rel)
+    modes_damping: float = 1.0e-5
+    time_history: float = 1.0e-6
+    poincare: float = 1.0e-6
+    orbit: float = 1.0e-6
+    # central-difference multipliers against the reference's central-difference ones with the same relative step
+    # (comparison.dynamics.orbits.FD_REL_STEP): the FD truncation error is the same for both and cancels; what does
+    # not cancel is each engine's own round-off divided by the step: ~sqrt(N) eps |x| / h with h = 1e-6 *
+    # FD_MIN_SCALE = 1e-7 on the near-zero velocity coordinates, N ~ 4000 steps, |x| ~ 0.05 m: ~1e-6 per engine,
+    # raised by the close, lightly damped multiplier pairs. Measured (report --quick, 100 km/h): 4e-6 between
+    # Exudyn and the reference, 2-3e-6 for the reference's FD against its exact tangent: two independent
+    # round-off errors of that size, 1e-5.
+    floquet: float = 1.0e-5
+    # Sperling's index and dQ/Q0 are smooth functionals of the motion (a 0.3 power of a mean square, a minimum
+    # force), so they inherit the motion's engine error (time_history, orbit)
+    criteria: float = 1.0e-6
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0.0 < value < math.inf:
+                raise ValueError(f"tolerances.{f.name}: expected a positive number, got {value!r}")
+
+    def of(self, key: str) -> float:
+        """The tolerance of metric family ``key`` (a field name); ``KeyError`` naming the families otherwise."""
+        if key not in self.keys():
+            raise KeyError(f"tolerance: expected one of {', '.join(self.keys())}, got {key!r}")
+        return float(getattr(self, key))
+
+    @classmethod
+    def keys(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
 
 
 @dataclass(frozen=True)
@@ -27,6 +77,8 @@ class EngineSpec:
     ----------
     name : str
         The engine's name on the command line and in task keys.
+    label : str
+        Its name in the report's prose ("Exudyn").
     factory : str
         ``"module:function"`` with the signature
         ``factory(params, model, *, kinematics, solver, **options) -> Model``
@@ -51,9 +103,13 @@ class EngineSpec:
         the dearest chains first.
     distributions : tuple of str
         The third-party distributions the engine runs on (their versions are recorded in the report).
+    tolerances : EngineTolerances
+        Its engine error's bounds against the baseline (the baseline's own entry bounds round-off between two
+        runs of the baseline, e.g. the full wagon against the half one).
     """
 
     name: str
+    label: str
     factory: str
     source_package: str
     models: tuple[str, ...]
@@ -63,6 +119,7 @@ class EngineSpec:
     trajectory_solver: SolverSettings | None = None
     relative_cost: float = 1.0
     distributions: tuple[str, ...] = ()
+    tolerances: EngineTolerances = EngineTolerances()
 
     def __post_init__(self) -> None:
         if ":" not in self.factory:
@@ -101,13 +158,14 @@ ENGINES: dict[str, EngineSpec] = {
     spec.name: spec
     for spec in (
         EngineSpec(
-            name="reference", factory="reference_ode:build_model", source_package="reference_ode",
+            name="reference", label="the reference ODE", factory="reference_ode:build_model",
+            source_package="reference_ode",
             models=("quarter", "half", "full"), kinematics=("paper", "exact"),
             methods=("rk4", "dop853-numba", "dop853"),
             tangent_methods=("rk4",), trajectory_solver=REFERENCE_TRAJECTORY_SOLVER, distributions=("numba",),
         ),
         EngineSpec(
-            name="exudyn", factory="mbs_models:build_model", source_package="mbs_models",
+            name="exudyn", label="Exudyn", factory="mbs_models:build_model", source_package="mbs_models",
             models=("quarter", "half", "full"), kinematics=("exact",), methods=("rk44", "dopri5", "genalpha"),
             relative_cost=EXUDYN_RELATIVE_COST, distributions=("exudyn",),
         ),

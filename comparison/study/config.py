@@ -5,14 +5,16 @@ per (case, model, variant, speed, role) -- computed through the result store
 (:func:`comparison.pipeline.sweep.run_tasks`), so a rerun reuses every stored result.
 The report reads the same plan back from the store; it never simulates.
 
-Variants are the three engine/kinematics pairs the comparison needs:
+Variants are the engine/kinematics pairs the comparison needs:
 
 * ``reference/paper`` -- the paper's equations (small-angle kinematics);
-* ``reference/exact`` -- the same wagon with exact planar kinematics;
-* ``exudyn/exact`` -- the multibody engine.
+* ``reference/exact`` -- the same wagon with exact planar kinematics (the baseline);
+* ``<engine>/exact`` -- each engine under test: every registered engine but the baseline
+  (:func:`tested_variants`, e.g. ``exudyn/exact``).
 
-``exudyn/exact`` vs ``reference/exact`` is the **engine error**;
-``reference/exact`` vs ``reference/paper`` the **modelling difference**.
+``<engine>/exact`` vs ``reference/exact`` is that engine's **engine error** (comparison ``engine:<engine>``);
+``reference/exact`` vs ``reference/paper`` the **modelling difference**; with two engines under test, each pair
+of them is compared too (``cross:<a>:<b>``), so that a departure is attributed by vote.
 
 Roles (the analysis each task runs):
 
@@ -91,15 +93,50 @@ def study_solver(engine: str) -> SolverSettings:
 
 REF_PAPER = Variant(BASELINE_ENGINE, "paper")
 REF_EXACT = Variant(BASELINE_ENGINE, "exact")
-#: The engines under test: every registered engine but the baseline, in exact kinematics (each is compared
-#: with the baseline in the same kinematics: the engine error).
-TESTED = tuple(Variant(name, "exact") for name in ENGINES if name != BASELINE_ENGINE)
-#: The first engine under test (Exudyn today): the report's engine-error sections name it.
-EXUDYN = TESTED[0]
-VARIANTS = (REF_PAPER, REF_EXACT, *TESTED)
 
-#: (name, variant under test, baseline): the differences the comparison separates.
-COMPARISONS = (*(("engine", v, REF_EXACT) for v in TESTED), ("modelling", REF_EXACT, REF_PAPER))
+
+def tested_variants() -> tuple[Variant, ...]:
+    """The engines under test, read from the registry when called: every registered engine but the baseline, in
+    exact kinematics (each is compared with the baseline in the same kinematics: the engine error)."""
+    return tuple(Variant(name, "exact") for name in ENGINES if name != BASELINE_ENGINE)
+
+
+ComparisonKind = Literal["engine", "modelling", "cross"]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One difference the study separates: ``test`` against ``baseline``.
+
+    ``engine``: an engine under test against reference/exact (its engine error); ``modelling``: reference/exact
+    against reference/paper (the small-angle kinematics); ``cross``: two engines under test against each other,
+    planned when two or more are, so that a disagreement with the reference is attributed by vote
+    (:func:`comparison.study.metrics.vote_matrix`).
+    """
+
+    kind: ComparisonKind
+    test: Variant
+    baseline: Variant
+
+    @property
+    def name(self) -> str:
+        """Its name in metrics and the CSV: ``engine:<engine>``, ``cross:<engine>:<engine>`` or ``modelling``."""
+        if self.kind == "engine":
+            return engine_comparison(self.test.engine)
+        if self.kind == "cross":
+            return f"cross:{self.test.engine}:{self.baseline.engine}"
+        return self.kind
+
+
+def engine_comparison(engine: str) -> str:
+    """The comparison name of ``engine``'s engine error."""
+    return f"engine:{engine}"
+
+
+def comparison_kind(name: str) -> str:
+    """``engine``, ``cross``, ``modelling`` (or another metric family's name) of a comparison name."""
+    return name.partition(":")[0]
+
 
 ROLES = (
     "static",
@@ -421,7 +458,7 @@ class StudyConfig:
         return (*planar, FULL_KIND) if case in self.full_cases else planar
 
     def variants_of(self, case: str, model: str | None = None) -> tuple[Variant, ...]:
-        """The variants a case (and model) runs, in :data:`VARIANTS` order."""
+        """The variants a case (and model) runs, in the study's order."""
         group = self.group_of(case, model)
         out = []
         for r in self.variants:
@@ -433,7 +470,7 @@ class StudyConfig:
                     and model not in r.nonlinear_models:
                 continue
             out.append(r.variant)
-        return tuple(v for v in VARIANTS if v in out) + tuple(v for v in out if v not in VARIANTS)
+        return tuple(out)
 
     def runs_model(self, case: str, model: str, v: Variant) -> bool:
         return v in self.variants_of(case, model)
@@ -472,9 +509,21 @@ class StudyConfig:
         return v != REF_EXACT and not engine_spec(v.engine).has_exact_tangent
 
     @property
-    def comparisons(self) -> tuple[tuple[str, Variant, Variant], ...]:
+    def tested(self) -> tuple[Variant, ...]:
+        """The study's engines under test (its variants not on the baseline engine), in its order."""
+        return tuple(r.variant for r in self.variants if r.variant.engine != BASELINE_ENGINE)
+
+    @property
+    def comparisons(self) -> tuple[Comparison, ...]:
+        """Each engine under test against the baseline, the modelling difference, then every pair of engines
+        under test (none with one)."""
         present = {r.variant for r in self.variants}
-        return tuple(c for c in COMPARISONS if c[1] in present and c[2] in present)
+        tested = self.tested
+        out = [Comparison("engine", v, REF_EXACT) for v in tested if REF_EXACT in present]
+        if REF_PAPER in present and REF_EXACT in present:
+            out.append(Comparison("modelling", REF_EXACT, REF_PAPER))
+        out += [Comparison("cross", a, b) for i, a in enumerate(tested) for b in tested[i + 1:]]
+        return tuple(out)
 
     # -- the study-wide figure sets the report describes (from the variants, not stored twice) -----
 
@@ -625,7 +674,7 @@ def build_config(
 
     return StudyConfig(
         name=name, cases=cases, models=models,
-        variants=(reference(REF_PAPER), reference(REF_EXACT), *(tested(v) for v in TESTED)),
+        variants=(reference(REF_PAPER), reference(REF_EXACT), *(tested(v) for v in tested_variants())),
         orbit_fd=s.orbit_fd, nonlinear_cases=nonlinear_cases, nonlinear_models=nonlinear_models,
         random_cases=random_cases, full_cases=full_cases, full_only_cases=full_only_cases, regime_maps=regime_maps,
     )

@@ -33,8 +33,8 @@ from scipy.integrate import solve_ivp
 
 from comparison.dynamics.orbits import first_periodic_section
 from comparison.dynamics.regimes import motion_size
-from comparison.pipeline.registry import build_model
-from comparison.study.config import EXUDYN, REF_EXACT, study_solver
+from comparison.pipeline.registry import build_model, engine_spec
+from comparison.study.config import REF_EXACT, Variant, study_solver, tested_variants
 from wagon.model import Model, SolverSettings, kmh_to_m_s
 from wagon.parameters import WagonParameters, load_preset
 from wagon.track import irregularity, wheel_offsets_m
@@ -118,6 +118,7 @@ class ConvergenceStudy:
 
     preset: str
     model: str
+    engine: str
     speed_kmh: float
     size_m: float
     n_events: int
@@ -127,8 +128,12 @@ class ConvergenceStudy:
 
 def convergence_study(preset: str, speed_kmh: float, *, model: str = "quarter", transient_periods: int = 100,
                       n_samples: int = 30, max_step_s: float = 1.0e-4, params: WagonParameters | None = None,
-                      refinements: tuple[int, ...] = REFINEMENTS) -> ConvergenceStudy:
-    """Both engines' Poincaré samples at ``h / k`` against :func:`tight_reference` (module docstring)."""
+                      refinements: tuple[int, ...] = REFINEMENTS, engine: str | None = None) -> ConvergenceStudy:
+    """Both engines' Poincaré samples at ``h / k`` against :func:`tight_reference` (module docstring).
+
+    ``engine`` is the engine under test (default: the first registered one, :func:`tested_variants`).
+    """
+    tested = tested_variants()[0] if engine is None else Variant(engine, "exact")
     params = params if params is not None else load_preset(preset)
     speed = kmh_to_m_s(speed_kmh)
     ref = build_model(REF_EXACT.engine, params, model, kinematics=REF_EXACT.kinematics,
@@ -151,20 +156,23 @@ def convergence_study(preset: str, speed_kmh: float, *, model: str = "quarter", 
         yr = build_model(REF_EXACT.engine, params, model, kinematics=REF_EXACT.kinematics,
                          solver=dataclasses.replace(study_solver(REF_EXACT.engine), max_step_s=h)
                          ).simulate(y0, t_eval, speed).y
-        ye = build_model(EXUDYN.engine, params, model, kinematics=EXUDYN.kinematics,
-                         solver=dataclasses.replace(study_solver(EXUDYN.engine), max_step_s=h)
+        ye = build_model(tested.engine, params, model, kinematics=tested.kinematics,
+                         solver=dataclasses.replace(study_solver(tested.engine), max_step_s=h)
                          ).simulate(y0, t_eval, speed).y
         at_h = yr if at_h is None else at_h
         rows.append(ConvergenceRow(k, h, rel(yr, tight), rel(ye, tight), rel(yr, ye)))
     perturbed = ref.simulate(y0 * (1.0 + 1.0e-12), t_eval, speed).y
-    return ConvergenceStudy(preset, model, float(speed_kmh), size, n_events, tuple(rows), rel(perturbed, at_h))
+    return ConvergenceStudy(preset, model, tested.engine, float(speed_kmh), size, n_events, tuple(rows),
+                            rel(perturbed, at_h))
 
 
 def format_table(study: ConvergenceStudy) -> str:
     """The study as a plain-text table (errors relative to the motion size)."""
+    name = engine_spec(study.engine).label
     lines = [f"{study.preset}, {study.model}, {study.speed_kmh:g} km/h: motion size {study.size_m:.4g} m, "
              f"{study.n_events} contact openings/closings located",
-             f"{'step [s]':>10} {'ref err':>10} {'order':>6} {'Exudyn err':>11} {'order':>6} {'Exu - ref':>10}"]
+             f"{'step [s]':>10} {'ref err':>10} {'order':>6} {name[:7] + ' err':>11} {'order':>6} "
+             f"{name[:3] + ' - ref':>10}"]
     prev = None
     for r in study.rows:
         o_r = o_e = ""

@@ -3,9 +3,14 @@
 Every metric compares a variant under test with a baseline (see
 :attr:`comparison.study.config.StudyConfig.comparisons`):
 
-* **engine** -- ``exudyn/exact`` against ``reference/exact``: the same wagon, the
-  same equations, two implementations. Differences should be at the level of
-  the integrators (both run RK4 with the same step dividing ``T``).
+* **engine** (``engine:<engine>``) -- each engine under test (``exudyn/exact``, ...)
+  against ``reference/exact``: the same wagon, the same equations, two
+  implementations. Differences should be at the level of the integrators (both
+  run RK4 with the same step dividing ``T``); the tolerances are the engine's
+  (its registry entry).
+* **cross** (``cross:<a>:<b>``) -- two engines under test against each other, where
+  the study has two or more: with the engine rows, a vote on which one departs
+  (:func:`vote_matrix`).
 * **modelling** -- ``reference/exact`` against ``reference/paper``: the effect of
   the paper's small-angle kinematics (docs/model.md §5), O(theta^2) with a static
   car-body pitch of about -0.011 rad (quarter model; 0 in the half model).
@@ -47,7 +52,7 @@ from comparison.dynamics.results import BruteForceResult, LyapunovResult, OrbitR
 from comparison.pipeline.registry import engine_spec
 from comparison.pipeline.runners import BruteForcePoint, FdStepResult, OrbitPoint, RideResult, StaticModesResult
 from comparison.pipeline.store import ResultStore
-from comparison.study.config import REF_EXACT, Variant
+from comparison.study.config import REF_EXACT, Variant, comparison_kind
 from comparison.study.plan import PlannedTask, StudyPlan, load, signals_of
 from wagon.model import dof_names
 
@@ -58,28 +63,7 @@ from wagon.model import dof_names
 #: such runs are comparable point by point up to ln(tol / this) / MLE.
 CHAOTIC_INITIAL_DIFFERENCE = 1.0e-12
 
-#: Engine tolerances. Both engines integrate the same equations with RK4 at the same step
-#: (h <= 1e-4 s dividing T); the cross-validation of mbs_models found agreement to ~5e-12 of the
-#: range over 20 s. 1e-6 allows round-off amplified over the longer runs here (up to ~100 s) while
-#: still failing any modelling error (the smallest one we know, paper vs exact kinematics, is ~1e-3).
-ENGINE_TOL = {
-    "static": 1.0e-8,  # Newton residuals ~1e-12 of the weight in both engines
-    "modes_frequency": 1.0e-5,  # Exudyn's modes use numerical differentiation of its residual (~1e-7 rel)
-    "modes_damping": 1.0e-5,
-    "time_history": 1.0e-6,
-    "poincare": 1.0e-6,
-    "orbit": 1.0e-6,
-    # Exudyn FD-central vs reference FD-central with the same relative step (comparison.dynamics.orbits.FD_REL_STEP):
-    # the FD truncation error is the same for both and cancels; what does not cancel is each engine's own
-    # round-off divided by the step: ~sqrt(N) eps |x| / h with h = 1e-6 * FD_MIN_SCALE = 1e-7 on the
-    # near-zero velocity coordinates, N ~ 4000 steps, |x| ~ 0.05 m: ~1e-6 per engine, raised by the close,
-    # lightly damped multiplier pairs. Measured (report --quick, 100 km/h): 4e-6 engine, 2-3e-6 for the
-    # reference's FD-vs-tangent (METHOD_TOL row), so two independent round-off errors of that size: 1e-5.
-    "floquet": 1.0e-5,
-    # railway criteria: Sperling's index and dQ/Q0 are smooth functionals of the motion (a 0.3 power of a
-    # mean square, a minimum force), so they inherit the motion's engine error (time_history, orbit)
-    "criteria": 1.0e-6,
-}
+# Engine tolerances are each engine's, in its registry entry (comparison.pipeline.registry.EngineTolerances).
 
 #: FD method error: central differences vs the exact tangent on the same (reference/exact) orbit.
 #: Truncation O(h^2) and round-off O(eps / h) with h = 1e-6 of the state's scale (comparison.dynamics.orbits:
@@ -129,7 +113,8 @@ class Metric:
     Attributes
     ----------
     case, model : str
-    comparison : {"engine", "modelling"}
+    comparison : str
+        ``engine:<engine>``, ``cross:<a>:<b>``, ``modelling``, ``method``, ``reduction`` or ``prediction``.
     analysis : str
         One of :data:`ANALYSES`.
     name : str
@@ -184,8 +169,20 @@ def verdict_of(value: float, tolerance: float, comparison: str = "engine") -> st
     return EXCEEDS if comparison == "modelling" else FAIL
 
 
-def _tol(comparison: str, key: str) -> float:
-    return {"engine": ENGINE_TOL, "modelling": MODELLING_TOL, "method": METHOD_TOL}[comparison][key]
+def tolerance_of(comparison: str, key: str) -> float:
+    """The tolerance of metric family ``key`` in ``comparison`` (a :attr:`Comparison.name`, or ``method``).
+
+    An engine's error is bounded by its registry entry (:class:`comparison.pipeline.registry.EngineTolerances`);
+    two engines under test, each within its bound of the baseline, are within the sum of their bounds of each
+    other.
+    """
+    kind, _, engines = comparison.partition(":")
+    if kind == "engine":
+        return engine_spec(engines).tolerances.of(key)
+    if kind == "cross":
+        return sum(engine_spec(e).tolerances.of(key) for e in engines.split(":"))
+    return {"modelling": MODELLING_TOL, "method": METHOD_TOL}[kind][key]
+
 
 
 # -- reading results ------------------------------------------------------------------------------
@@ -294,10 +291,10 @@ def compute_metrics(plan: StudyPlan, store: ResultStore) -> list[Metric]:
     for case in c.cases:
         for model in c.models_of(case.name):
             variants = c.variants_of(case.name, model)
-            for comparison, test, base in c.comparisons:
-                if test not in variants or base not in variants:
+            for comp in c.comparisons:
+                if comp.test not in variants or comp.baseline not in variants:
                     continue
-                out += _metrics_one(plan, store, case.name, model, comparison, test, base)
+                out += _metrics_one(plan, store, case.name, model, comp.name, comp.test, comp.baseline)
             if plan.select(case=case.name, model=model, variant=REF_EXACT, role="orbit_fd"):
                 out += _fd_method_metrics(plan, store, case.name, model)
             out += _prediction_metrics(plan, store, case.name, model)
@@ -355,18 +352,19 @@ def _metrics_one(
     if sa is not None and sb is not None:
         scale = np.maximum(np.abs(sb.q), SIZE_FLOOR)
         add("static", "max |dq| / |q| (static displacements)", nan,
-            relative_max_difference(sa.q[None], sb.q[None], scale), _tol(comparison, "static"), "-")
+            relative_max_difference(sa.q[None], sb.q[None], scale), tolerance_of(comparison, "static"), "-")
         add("static", "max |dF| / F (static wheel loads)", nan,
             float(np.max(np.abs(sa.contact_forces - sb.contact_forces) / np.abs(sb.contact_forces))),
-            _tol(comparison, "static"), "-")
+            tolerance_of(comparison, "static"), "-")
         add("modes", "max |df| / f (natural frequencies)", nan,
             float(np.max(np.abs(sa.frequencies_hz - sb.frequencies_hz) / sb.frequencies_hz)),
-            _tol(comparison, "modes_frequency"), "-")
+            tolerance_of(comparison, "modes_frequency"), "-")
         add("modes", "max |d zeta| (damping ratios)", nan, float(np.max(np.abs(sa.damping_ratios - sb.damping_ratios))),
-            _tol(comparison, "modes_damping"), "-")
+            tolerance_of(comparison, "modes_damping"), "-")
     else:
-        add("static", "static equilibrium", nan, nan, _tol(comparison, "static"), "-", "task missing or failed")
-        add("modes", "linear modes", nan, nan, _tol(comparison, "modes_frequency"), "-", "task missing or failed")
+        missing = "task missing or failed"
+        add("static", "static equilibrium", nan, nan, tolerance_of(comparison, "static"), "-", missing)
+        add("modes", "linear modes", nan, nan, tolerance_of(comparison, "modes_frequency"), "-", missing)
 
     # time histories: max over the recorded run, relative to each coordinate's range
     for p in plan.select(case=case, model=model, variant=base, role="signals"):
@@ -375,9 +373,10 @@ def _metrics_one(
         a = signals_of(load(store, plan.find(case, model, test, "signals", p.speed_kmh)))
         b = signals_of(load(store, p))
         value = nan
-        tol = _tol(comparison, "time_history")
+        tol = tolerance_of(comparison, "time_history")
         # two engines of the same equations start a round-off apart; other comparisons differ by their model
-        chaotic = regime_for(plan, store, case, model, base, p.speed_kmh) if comparison == "engine" else None
+        chaotic = (regime_for(plan, store, case, model, base, p.speed_kmh)
+                   if comparison_kind(comparison) in ("engine", "cross") else None)
         if chaotic is not None and chaotic.regime == "chaotic" and chaotic.mle_per_s > 0.0:
             # two runs that agree to round-off part at the MLE: point by point they are comparable only up to the
             # predictability horizon, after which the attractor statistics compare them
@@ -421,7 +420,8 @@ def _metrics_one(
                                f"{base.label} is chaotic (MLE {chaotic.mle_per_s:.3g} 1/s): trajectories diverge "
                                "from round-off; regime and MLE are compared instead", test.label, base.label))
         else:
-            add("poincare", "Hausdorff distance / motion size", v, value, _tol(comparison, "poincare"), "of size")
+            add("poincare", "Hausdorff distance / motion size", v, value, tolerance_of(comparison, "poincare"),
+                "of size")
         # the same evidence for both (the Floquet exponent of each one's orbit): the engines run
         # different trajectory methods (Exudyn has no tangent), which must not decide the comparison
         ra = regime_for(plan, store, case, model, test, v, mle_roles=())
@@ -440,7 +440,7 @@ def _metrics_one(
         v = p.speed_kmh
         base_planned = plan.find(case, model, base, "orbit", v)
         # the engine's central-difference multipliers meet the reference's by the same method
-        fd_planned = plan.find(case, model, base, "orbit_fd", v) if not has_exact_tangent(test) else None
+        fd_planned = plan.find(case, model, base, "orbit_fd", v) if not same_monodromy(test, base) else None
         a = orbit_of(store, p)
         b = orbit_of(store, base_planned)
         series[test.label].append((v, a.orbit if a else None))
@@ -457,7 +457,7 @@ def _metrics_one(
                                    NOT_APPLICABLE, reason, test.label, base.label))
             continue
         value, fl = nan, nan
-        fd_base = same_method_baseline(test, b, orbit_of(store, fd_planned))
+        fd_base = same_method_baseline(test, base, b, orbit_of(store, fd_planned))
         if a is not None and b is not None and b.profile is not None:
             n = len(names)
             value = relative_max_difference(
@@ -466,10 +466,10 @@ def _metrics_one(
         if a is not None and fd_base is not None:
             fl = match_multipliers(a.orbit.multipliers, fd_base.orbit.multipliers)
         add("orbit", "max |dx*| / range (section point of the period-1 orbit)", v, value,
-            _tol(comparison, "orbit"), "of range")
+            tolerance_of(comparison, "orbit"), "of range")
         add("floquet", "max |d mu| (Floquet multipliers, matched" + (", both FD-central)" if not has_exact_tangent(test)
                                                                      else ", both exact tangent)"),
-            v, fl, _tol(comparison, "floquet"), "-")
+            v, fl, tolerance_of(comparison, "floquet"), "-")
         la = mle_from_orbit(a.orbit) if a is not None else None
         lb = mle_from_orbit(fd_base.orbit) if fd_base is not None else None
         _add_mle(add, "floquet", v, la, lb)
@@ -565,14 +565,15 @@ def _add_criteria(add, speed: float, source: str, a: RideCriteria | None, b: Rid
     """Railway criteria of the same motion on two variants: Sperling at every floor point (relative) and dQ/Q0."""
     label = "orbit harmonics" if source == "orbit" else "ride record"
     if a is None or b is None:
-        add("criteria", f"railway criteria ({label})", speed, math.nan, _tol(comparison, "criteria"), "-",
+        add("criteria", f"railway criteria ({label})", speed, math.nan, tolerance_of(comparison, "criteria"), "-",
             "task missing or failed")
         return
     d = criteria_difference(a, b)
+    tol = tolerance_of(comparison, "criteria")
     add("criteria", f"max |d Wz| / Wz over the floor points ({label})", speed, d.sperling_rel,
-        _tol(comparison, "criteria"), "-", f"Wz {', '.join(f'{k} {w:.4g}' for k, w in b.sperling().items())} "
+        tol, "-", f"Wz {', '.join(f'{k} {w:.4g}' for k, w in b.sperling().items())} "
         f"({label}, baseline; relative to Wz or {SPERLING_JUST_NOTICEABLE:g}, whichever is larger)")
-    add("criteria", f"max |d (dQ/Q0)| over the wheels ({label})", speed, d.unloading, _tol(comparison, "criteria"),
+    add("criteria", f"max |d (dQ/Q0)| over the wheels ({label})", speed, d.unloading, tol,
         "-", f"max dQ/Q0 {b.max_unloading:.4g} (baseline)")
 
 
@@ -629,7 +630,7 @@ def _ride_criteria_vs_floor(case: str, model: str, comparison: str, test: Varian
     the largest pairwise difference among the baseline's runs, the test of the attractors' invariants
     (comparison.dynamics.invariants). Where the runs do not diverge, the point-by-point verdict stands.
     """
-    tol = _tol(comparison, "criteria")
+    tol = tolerance_of(comparison, "criteria")
     diff = criteria_difference(a, b)
     spread = criteria_spread(runs) if runs is not None else None
     rows = []
@@ -687,7 +688,7 @@ def _reduction_metrics(plan: StudyPlan, store: ResultStore, case: str) -> list[M
 
         def add(analysis: str, name: str, speed: float, value: float, key: str, unit: str, detail: str = "",
                 v: Variant = v) -> None:
-            tol = ENGINE_TOL[key]
+            tol = engine_spec(v.engine).tolerances.of(key)
             rows.append(Metric(case, FULL_KIND, "reduction", analysis, name, speed, float(value), tol, unit,
                                verdict_of(value, tol), detail, f"{v.label} {FULL_KIND}", f"{v.label} {REDUCED_KIND}"))
 
@@ -779,16 +780,24 @@ def has_exact_tangent(v: Variant) -> bool:
     return engine_spec(v.engine).has_exact_tangent
 
 
-def same_method_baseline(test: Variant, exact: OrbitPoint | None, fd: OrbitPoint | None) -> OrbitPoint | None:
+def same_monodromy(test: Variant, base: Variant) -> bool:
+    """Whether two variants' Floquet multipliers come from the same monodromy method (both exact tangents, or
+    both central differences)."""
+    return has_exact_tangent(test) == has_exact_tangent(base)
+
+
+def same_method_baseline(test: Variant, base: Variant, exact: OrbitPoint | None,
+                         fd: OrbitPoint | None) -> OrbitPoint | None:
     """The baseline orbit an engine's multipliers and Floquet exponent are compared with: the same monodromy method.
 
-    An engine without an exact tangent (Exudyn) has central-difference multipliers; they meet the
-    reference's central-difference ones (``orbit_fd``): the FD method error cancels and is reported on its
-    own (the ``method`` rows). Across lift-off that error is large (measured, 60 km/h, 30 mm, quarter:
-    7.4e-3 in mu at relative step 1e-6),
-    and compared with the exact tangent it made the Floquet MLE cell fail by 4.9e-3 1/s.
+    ``exact`` is ``base``'s own orbit, ``fd`` its central-difference one. An engine without an exact tangent
+    (Exudyn) has central-difference multipliers; against a baseline with one they meet the baseline's
+    central-difference ones (``orbit_fd``): the FD method error cancels and is reported on its own (the
+    ``method`` rows). Two engines of the same method meet directly. Across lift-off the FD method error is large
+    (measured, 60 km/h, 30 mm, quarter: 7.4e-3 in mu at relative step 1e-6), and compared with the exact tangent
+    it made the Floquet MLE cell fail by 4.9e-3 1/s.
     """
-    return exact if has_exact_tangent(test) else fd
+    return exact if same_monodromy(test, base) else fd
 
 
 def _fmt_brackets(brackets: list[tuple[float, float, str]]) -> str:
@@ -840,3 +849,68 @@ def verdict_matrix(metrics: Iterable[Metric]) -> list[MatrixCell]:
                   for m in ms if math.isfinite(m.value) and math.isfinite(m.tolerance)]
         cells.append(MatrixCell(*key, worst, verdicts.count(PASS), len(ms), max(ratios) if ratios else math.nan))
     return cells
+
+
+#: Votes of :func:`vote_matrix`.
+ALL_AGREE, ALL_DIFFER, UNDECIDED = "all agree", "all differ", "undecided"
+
+
+@dataclass(frozen=True)
+class VoteCell:
+    """Which implementation departs in one (case, model, analysis) group, by the votes of all of them.
+
+    Attributes
+    ----------
+    case, model, analysis : str
+    vote : str
+        ``"<name> departs"`` (the baseline's engine name included), :data:`ALL_AGREE`, :data:`ALL_DIFFER`,
+        :data:`NOT_APPLICABLE` (no pair has anything to test) or :data:`UNDECIDED` (a pair with no verdict, or
+        no single departure).
+    detail : str
+        Each pair's verdict.
+    """
+
+    case: str
+    model: str
+    analysis: str
+    vote: str
+    detail: str
+
+
+def vote_matrix(cells: Iterable[MatrixCell], baseline: str, engines: Sequence[str]) -> list[VoteCell]:
+    """Attribute each group's disagreement by vote, where two or more engines are under test.
+
+    The voters are the ``baseline`` engine and ``engines``; a pair agrees where its verdict-matrix cell
+    (``engine:<e>`` against the baseline, ``cross:<a>:<b>`` between two engines under test) is PASS and
+    differs where it is FAIL. One voter departs when every pair without it agrees and every pair with it
+    differs: with three voters, the one that the two others outvote. A pair with another verdict (MISSING,
+    N/A) leaves the group :data:`UNDECIDED`, as does a pattern with no single departure.
+    """
+    if len(engines) < 2:
+        return []
+    voters = (baseline, *engines)
+    pair_names = {frozenset((baseline, e)): f"engine:{e}" for e in engines}
+    pair_names |= {frozenset((a, b)): f"cross:{a}:{b}" for i, a in enumerate(engines) for b in engines[i + 1:]}
+    by: dict[tuple[str, str, str], dict[str, str]] = {}
+    for c in cells:
+        if c.comparison in pair_names.values():
+            by.setdefault((c.case, c.model, c.analysis), {})[c.comparison] = c.verdict
+    out = []
+    for (case, model, analysis), verdicts in by.items():
+        agree = {pair: {PASS: True, FAIL: False}.get(verdicts.get(name, MISSING))
+                 for pair, name in pair_names.items()}
+        detail = "; ".join(f"{name} {verdicts.get(name, 'absent')}" for name in pair_names.values())
+        if all(verdicts.get(name) == NOT_APPLICABLE for name in pair_names.values()):
+            vote = NOT_APPLICABLE  # nothing to test in any pair (a chaotic motion, or no orbit exists)
+        elif any(a is None for a in agree.values()):
+            vote = UNDECIDED
+        elif all(agree.values()):
+            vote = ALL_AGREE
+        elif not any(agree.values()):
+            vote = ALL_DIFFER
+        else:
+            departs = [v for v in voters
+                       if all(agree[p] is (v not in p) for p in agree)]
+            vote = f"{departs[0]} departs" if len(departs) == 1 else UNDECIDED
+        out.append(VoteCell(case, model, analysis, vote, detail))
+    return out
