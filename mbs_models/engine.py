@@ -24,7 +24,7 @@ from mbs_models.solver import (
     check_method,
     static_settings,
 )
-from mbs_models.spatial import SpatialSystem, check_spatial, is_spatial
+from mbs_models.spatial import SpatialSystem, check_spatial
 from wagon.contact import hertz_compression, hertz_stiffness
 from wagon.layout import Layout, layout
 from wagon.model import (
@@ -80,7 +80,7 @@ class ExudynModel(WagonShape):
         track = wagon_track(params, self.layout)
         # A layout with roll or lateral points (the full wagon) is built in 3D (mbs_models.spatial).
         self._system_type: type[PlanarSystem] | type[SpatialSystem] = (
-            SpatialSystem if is_spatial(self.layout) else PlanarSystem
+            PlanarSystem if self.layout.is_planar else SpatialSystem
         )
         (check_spatial if self._system_type is SpatialSystem else check_planar)(self.layout, track)
         self.track: CosineTrack | RandomTrack = track

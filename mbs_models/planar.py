@@ -80,16 +80,12 @@ def reference_heights_m(params: WagonParameters) -> dict[str, float]:
 
 def check_planar(layout: Layout, track: PlanarTrack) -> None:
     """``ValueError`` unless this planar system can build ``layout`` under ``track`` (bounce and pitch, one rail)."""
+    layout.check_supported("the Exudyn planar wagon", coordinates=("z", "pitch"), planar=True)
     for b in layout.bodies:
+        # the builder's bodies: a 2D rigid body in (z, pitch) or a 1D mass in z
         if b.coordinates not in _PLANAR_COORDINATES:
-            raise ValueError(
-                f"model: the Exudyn planar wagon has bodies in (z, pitch) or (z); the {layout.kind} layout's {b.name} "
-                f"has {b.coordinates}"
-            )
-    points = [p for sus in layout.suspensions for p in (sus.upper, sus.lower)] + [c.point for c in layout.contacts]
-    if any(p.y_m != 0.0 for p in points) or any(c.hertz_scale != 1.0 for c in layout.contacts):
-        raise ValueError(f"model: the Exudyn wagon is planar; the {layout.kind} layout has lateral points or wheel "
-                         "pairs")
+            raise ValueError(f"model: the Exudyn planar wagon has bodies in (z, pitch) or (z); the {layout.kind} "
+                             f"layout's {b.name} has {b.coordinates}")
     if isinstance(track, RandomTrack):
         if any(r != "vertical" for r in track.wheel_rails):
             raise ValueError(f"track: the planar Exudyn wagon's wheels read the centre line, got {track.wheel_rails}")

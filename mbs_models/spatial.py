@@ -97,16 +97,6 @@ _I3 = np.eye(3)
 _ZERO3 = np.zeros((3, 3))
 
 
-def is_spatial(layout: Layout) -> bool:
-    """Whether ``layout`` needs the 3D system: a body with roll, a lateral point or a wheel pair."""
-    points = [p for sus in layout.suspensions for p in (sus.upper, sus.lower)] + [c.point for c in layout.contacts]
-    return (
-        any("roll" in b.coordinates for b in layout.bodies)
-        or any(p.y_m != 0.0 for p in points)
-        or any(c.hertz_scale != 1.0 for c in layout.contacts)
-    )
-
-
 def contact_rails(layout: Layout, track: CosineTrack) -> tuple[CosineRail, ...]:
     """The cosine rail each contact runs on; ``ValueError`` for a centre-line wheel on unequal rails."""
     named = {"left": track.left, "right": track.right}
@@ -119,10 +109,7 @@ def check_spatial(layout: Layout, track: SpatialTrack) -> None:
     On the random track every contact reads a rail of the stored profile (``left``, ``right``, or the centre line
     a planar layout built here reads); on the cosine track a centre-line wheel needs identical rails.
     """
-    for b in layout.bodies:
-        if any(c not in _JOINTS for c in b.coordinates):
-            raise ValueError(f"model: the Exudyn 3D wagon has coordinates {TREE_ORDER}; the {layout.kind} layout's "
-                             f"{b.name} has {b.coordinates}")
+    layout.check_supported("the Exudyn 3D wagon", coordinates=tuple(_JOINTS))
     if isinstance(track, RandomTrack):
         return
     if not isinstance(track, CosineTrack):

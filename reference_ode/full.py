@@ -39,16 +39,6 @@ from wagon.track import CosineTrack, RandomTrack, Track
 COORDS = ("z", "pitch", "roll")
 
 
-def is_spatial(lay: Layout) -> bool:
-    """True when ``lay`` needs this module: a body in roll, a point off the centre line or a wheel pair."""
-    points = [p for sus in lay.suspensions for p in (sus.upper, sus.lower)] + [c.point for c in lay.contacts]
-    return (
-        any("roll" in b.coordinates for b in lay.bodies)
-        or any(p.y_m != 0.0 for p in points)
-        or any(c.hertz_scale != 1.0 for c in lay.contacts)
-    )
-
-
 @dataclass(frozen=True)
 class FullTopology:
     """A spatial layout as coordinate indices and parameters (all arrays read-only).
@@ -91,6 +81,7 @@ def _dofs(lay: Layout, point: Point) -> list[int]:
 
 def topology_of(lay: Layout) -> FullTopology:
     """The index form of a spatial layout, in the layout's order (bodies, suspensions, contacts)."""
+    lay.check_supported("the reference engine (3D equations)", coordinates=COORDS)
     body_dof = np.array([[lay.dof_index(b.name, c) for c in COORDS] for b in lay.bodies], dtype=np.int64)
     body_par = np.array(
         [[b.mass_kg, b.pitch_inertia_kg_m2, b.roll_inertia_kg_m2, b.yaw_inertia_kg_m2] for b in lay.bodies], dtype=float

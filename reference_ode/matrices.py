@@ -104,17 +104,7 @@ def topology(params: WagonParameters, model: str) -> Topology:
 
 def topology_of(lay: Layout) -> Topology:
     """:func:`topology` of a given layout (see there)."""
-    for b in lay.bodies:
-        extra = [c for c in b.coordinates if c not in SUPPORTED_COORDINATES]
-        if extra:
-            raise ValueError(
-                f"model: the reference engine's equations have coordinates {SUPPORTED_COORDINATES}; the {lay.kind} "
-                f"layout's {b.name} has {extra}"
-            )
-    points = [p for sus in lay.suspensions for p in (sus.upper, sus.lower)] + [c.point for c in lay.contacts]
-    if any(p.y_m != 0.0 for p in points) or any(c.hertz_scale != 1.0 for c in lay.contacts):
-        raise ValueError(f"model: the reference engine is planar; the {lay.kind} layout has lateral points or wheel "
-                         "pairs")
+    lay.check_supported("the reference engine (planar equations)", coordinates=SUPPORTED_COORDINATES, planar=True)
     index = {b.name: i for i, b in enumerate(lay.bodies)}
     bodies = tuple(
         RigidBody(

@@ -214,7 +214,7 @@ class ReferenceModel(WagonShape):
         lay = layout(self.params, self.model)
         track = wagon_track(self.params, lay)
         # a spatial layout (the full 3D wagon) has its own kernels with the planar ones' entry points
-        spatial = full.is_spatial(lay)
+        spatial = not lay.is_planar
         topo = full.topology_of(lay) if spatial else topology_of(lay)
         build = full.system_of if spatial else system_of
         object.__setattr__(self, "_kernels", full_kernels if spatial else kernels)

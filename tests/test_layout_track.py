@@ -114,8 +114,16 @@ def test_the_full_wagon_fits_the_data_types_and_the_engines_refuse_it():
 
 def test_layout_validation_names_the_fault():
     body = wl.LayoutBody("bogie", "bogie", ("z", "pitch"), 0.0, 1.0, 1.0)
-    with pytest.raises(ValueError, match="coordinates"):
-        wl.LayoutBody("x", "bogie", ("pitch", "z"), 0.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="coordinates expected distinct"):
+        wl.LayoutBody("x", "bogie", ("z", "z"), 0.0, 1.0)
+    with pytest.raises(ValueError, match="coordinates expected distinct"):
+        wl.LayoutBody("x", "bogie", ("z", "heave"), 0.0, 1.0)
+    with pytest.raises(ValueError, match="yaw_inertia_kg_m2 expected > 0 for a body with a yaw"):
+        wl.LayoutBody("x", "wheelset", ("y", "yaw"), 0.0, 1.0)
+    with pytest.raises(ValueError, match="direction expected one of"):
+        wl.Suspension("s", wl.Point("bogie", 0.0), wl.Point(None, 0.0), 1.0, 0.0, direction="sideways")
+    with pytest.raises(ValueError, match="tangential_law expected one of"):
+        wl.Contact("contact1", "w", wl.Point("w", 0.0), "vertical", 0.0, tangential_law="kalker")
     with pytest.raises(ValueError, match="pitch_inertia"):
         wl.LayoutBody("x", "bogie", ("z", "pitch"), 0.0, 1.0, 0.0)
     with pytest.raises(ValueError, match="on a wheelset"):
@@ -183,3 +191,37 @@ def test_periodic_analyses_refuse_a_forcing_without_period():
         shoot_orbit(toy, 1.0, np.zeros(2))
     with pytest.raises(ValueError, match="toy track"):
         compute_signals(toy, 1.0, n_periods=2, samples_per_period=8, transient_periods=0)
+
+
+def _lateral_layout() -> wl.Layout:
+    """A wheelset in lateral displacement and yaw on lateral springs to the ground: coordinates no wagon kind has."""
+    ws = wl.LayoutBody("wheelset1", "wheelset", ("y", "yaw"), 0.0, 1000.0, yaw_inertia_kg_m2=500.0)
+    springs = tuple(wl.Suspension(f"lateral_{i}", wl.Point("wheelset1", s), wl.Point(None, s), 1.0e6, 1.0e3,
+                                  direction="lateral") for i, s in enumerate((-1.0, 1.0)))
+    return wl.Layout("lateral-toy", (ws,), springs, ())
+
+
+def test_the_vocabulary_takes_any_rigid_body_coordinates_and_the_engines_refuse_what_they_do_not_build():
+    lay = _lateral_layout()
+    assert lay.dof_names == ("wheelset1_y", "wheelset1_yaw") and not lay.is_planar
+    assert [wl.is_rotation(wl.coordinate_of(n)) for n in (*lay.dof_names, "wheelset1_yaw_dot")] == [False, True, True]
+    with pytest.raises(ValueError, match=r"the reference engine \(planar equations\) supports bodies in"):
+        topology_of(lay)
+    with pytest.raises(ValueError, match=r"the reference engine \(3D equations\) supports bodies in .* wheelset1 "
+                                         r"has \('y', 'yaw'\)"):
+        from reference_ode.full import topology_of as full_topology_of
+
+        full_topology_of(lay)
+    with pytest.raises(ValueError, match="the Exudyn planar wagon supports bodies in"):
+        check_planar(lay, wagon_track(PAPER, wl.layout(PAPER, "quarter")))
+    # the wagon kinds: planar exactly where the engines build them in the plane
+    assert wl.layout(PAPER, "quarter").is_planar and wl.layout(PAPER, "half").is_planar
+    assert not wl.layout(PAPER, "full").is_planar
+
+
+def test_a_layout_names_its_readings():
+    seen = wl.layout(PAPER, "half").observables
+    assert (seen.floor_bounce, seen.floor_pitch, seen.bogie_bounce) == ("carbody_z", "carbody_pitch", "bogie1_z")
+    assert wl.layout(PAPER, "quarter").observables.bogie_bounce == "bogie_z"
+    with pytest.raises(ValueError, match="wagon readings need a car body"):
+        _ = _lateral_layout().observables

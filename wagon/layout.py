@@ -35,9 +35,40 @@ from typing import Literal
 from wagon.parameters import WagonParameters, load_preset
 from wagon.random_track import RAILS, Rail
 
-Coordinate = Literal["z", "pitch", "roll"]
-#: Coordinates a body may have, in the order they appear in the state: bounce [m], pitch [rad], roll [rad].
-COORDINATES: tuple[str, ...] = ("z", "pitch", "roll")
+Coordinate = Literal["x", "y", "z", "roll", "pitch", "yaw"]
+#: The rigid-body coordinates a body may have (docs/model.md §1.1): longitudinal ``x`` (rearward), lateral ``y``
+#: (to the left) and bounce ``z`` (downward) [m] of its reference point, and its roll (about the track's
+#: direction), pitch (about the lateral axis) and yaw (about the vertical) [rad]. A body has any subset, in the
+#: order its layout builder gives (the state order).
+TRANSLATIONS: tuple[str, ...] = ("x", "y", "z")
+ROTATIONS: tuple[str, ...] = ("roll", "pitch", "yaw")
+COORDINATES: tuple[str, ...] = TRANSLATIONS + ROTATIONS
+
+#: The direction a spring-damper acts in (docs/model.md §2): the vertical suspensions of the wagon, and the
+#: lateral and longitudinal ones a model in the horizontal plane needs. A Cartesian spring-damper is one element
+#: per direction.
+Direction = Literal["vertical", "lateral", "longitudinal"]
+DIRECTIONS: tuple[str, ...] = ("vertical", "lateral", "longitudinal")
+
+#: Contact laws (docs/model.md §3.2): the normal law between wheel and rail, and the tangential one (creep).
+NORMAL_LAWS: tuple[str, ...] = ("hertz",)
+TANGENTIAL_LAWS: tuple[str, ...] = ("none",)
+
+
+def is_rotation(coordinate: str) -> bool:
+    """Whether ``coordinate`` (of :data:`COORDINATES`) is an angle [rad] rather than a displacement [m]."""
+    if coordinate not in COORDINATES:
+        raise ValueError(f"coordinate: expected one of {COORDINATES}, got {coordinate!r}")
+    return coordinate in ROTATIONS
+
+
+def coordinate_of(state_name: str) -> str:
+    """The coordinate of a state name ``<body>_<coordinate>`` (or its rate ``..._dot``), e.g. ``carbody_pitch``."""
+    coordinate = state_name.removesuffix("_dot").rpartition("_")[2]
+    if coordinate not in COORDINATES:
+        raise ValueError(f"state name: expected '<body>_<coordinate>' with a coordinate of {COORDINATES}, "
+                         f"got {state_name!r}")
+    return coordinate
 
 BodyRole = Literal["carbody", "bogie", "wheelset"]
 BODY_ROLES: tuple[str, ...] = ("carbody", "bogie", "wheelset")
@@ -60,16 +91,17 @@ class LayoutBody:
         The state-name prefix (``carbody``, ``bogie1``, ``wheelset2``, ...).
     role : {"carbody", "bogie", "wheelset"}
         What the body is (an engine may place or draw it by role).
-    coordinates : tuple of {"z", "pitch", "roll"}
-        Its coordinates in state order, ``z`` first; state names are ``f"{name}_{coordinate}"``.
+    coordinates : tuple of :data:`COORDINATES`
+        Its coordinates in state order (distinct, at least one); state names are ``f"{name}_{coordinate}"``.
     s_m : float
         Longitudinal position of its reference point (centre of mass) [m], rearward from the car body centre.
     mass_kg : float
     pitch_inertia_kg_m2, roll_inertia_kg_m2 : float
-        About the centre of mass [kg m^2]; 0 for a coordinate the body does not have.
+        About the centre of mass [kg m^2]: > 0 exactly when the body has that coordinate.
     yaw_inertia_kg_m2 : float
-        About the centre of mass [kg m^2]: yaw is constrained, but with exact kinematics a body in pitch
-        and roll turns about its yaw axis too (docs/model.md §2.5); >= 0 for such a body, else 0.
+        About the centre of mass [kg m^2]: > 0 when the body has a yaw coordinate. Without one it is >= 0 for a
+        body in pitch and roll (with exact kinematics it turns about its yaw axis too, docs/model.md §2.5) and
+        0 otherwise.
     """
 
     name: str
@@ -87,12 +119,9 @@ class LayoutBody:
         if self.role not in BODY_ROLES:
             raise ValueError(f"body {self.name}: role expected one of {BODY_ROLES}, got {self.role!r}")
         coords = tuple(self.coordinates)
-        valid = bool(coords) and coords[0] == "z" and all(c in COORDINATES for c in coords)
+        valid = bool(coords) and all(c in COORDINATES for c in coords)
         if not valid or len(set(coords)) < len(coords):
-            raise ValueError(f"body {self.name}: coordinates expected 'z', then distinct ones of {COORDINATES}, got "
-                             f"{coords}")
-        if sorted(coords, key=COORDINATES.index) != list(coords):
-            raise ValueError(f"body {self.name}: coordinates expected in the order {COORDINATES}, got {coords!r}")
+            raise ValueError(f"body {self.name}: coordinates expected distinct ones of {COORDINATES}, got {coords}")
         object.__setattr__(self, "coordinates", coords)
         _check_finite(f"body {self.name}: s_m", self.s_m)
         if not float(self.mass_kg) > 0.0:
@@ -105,8 +134,11 @@ class LayoutBody:
                     f"{coordinate} coordinate, got {inertia!r}"
                 )
         yaw = _check_finite(f"body {self.name}: yaw_inertia_kg_m2", self.yaw_inertia_kg_m2)
-        turns_in_yaw = "pitch" in coords and "roll" in coords
-        if yaw < 0.0 or (yaw > 0.0 and not turns_in_yaw):
+        if "yaw" in coords:
+            if not yaw > 0.0:
+                raise ValueError(f"body {self.name}: yaw_inertia_kg_m2 expected > 0 for a body with a yaw coordinate, "
+                                 f"got {self.yaw_inertia_kg_m2!r}")
+        elif yaw < 0.0 or (yaw > 0.0 and not ("pitch" in coords and "roll" in coords)):
             raise ValueError(
                 f"body {self.name}: yaw_inertia_kg_m2 expected >= 0, and 0 unless the body has both pitch and roll, "
                 f"got {self.yaw_inertia_kg_m2!r}"
@@ -147,10 +179,12 @@ class Point:
 
 @dataclass(frozen=True)
 class Suspension:
-    """A linear vertical spring-damper between two points; unstressed in the unloaded reference.
+    """A linear spring-damper between two points along one direction; unstressed in the unloaded reference.
 
-    ``upper`` is on the body above; ``lower`` is on the body below or on the ground. Its compression is
-    the downward displacement of ``upper`` minus that of ``lower`` [m].
+    ``upper`` is on a body; ``lower`` is on another body or on the ground. Its compression is the displacement
+    of ``upper`` minus that of ``lower`` along ``direction`` (downward, to the left or rearward) [m]. The
+    wagon's suspensions are vertical, ``upper`` on the body above; a Cartesian spring-damper is one element per
+    direction between the same points.
     """
 
     name: str
@@ -158,10 +192,13 @@ class Suspension:
     lower: Point
     stiffness_n_per_m: float
     damping_n_s_per_m: float
+    direction: Direction = "vertical"
 
     def __post_init__(self) -> None:
         if self.upper.is_ground:
             raise ValueError(f"suspension {self.name}: the upper point must be on a body")
+        if self.direction not in DIRECTIONS:
+            raise ValueError(f"suspension {self.name}: direction expected one of {DIRECTIONS}, got {self.direction!r}")
         for field, value in (("stiffness_n_per_m", self.stiffness_n_per_m),
                              ("damping_n_s_per_m", self.damping_n_s_per_m)):
             if not _check_finite(f"suspension {self.name}: {field}", value) >= 0.0:
@@ -188,6 +225,10 @@ class Contact:
     hertz_scale : float
         Factor on the Hertz law ``F = hertz_scale (delta / G)^(3/2)``: 1 planar, 1/2 for each of a
         full wheelset's two wheels.
+    normal_law : {"hertz"}
+        The normal force law (:data:`NORMAL_LAWS`), with the geometry above.
+    tangential_law : {"none"}
+        The tangential (creep) force law (:data:`TANGENTIAL_LAWS`): none in the vertical models.
     """
 
     name: str
@@ -196,8 +237,15 @@ class Contact:
     rail: Rail
     offset_m: float
     hertz_scale: float = 1.0
+    normal_law: str = "hertz"
+    tangential_law: str = "none"
 
     def __post_init__(self) -> None:
+        if self.normal_law not in NORMAL_LAWS:
+            raise ValueError(f"contact {self.name}: normal_law expected one of {NORMAL_LAWS}, got {self.normal_law!r}")
+        if self.tangential_law not in TANGENTIAL_LAWS:
+            raise ValueError(f"contact {self.name}: tangential_law expected one of {TANGENTIAL_LAWS}, got "
+                             f"{self.tangential_law!r}")
         if self.point.body != self.wheelset:
             raise ValueError(f"contact {self.name}: the point must be on its wheelset {self.wheelset!r}")
         if self.rail not in RAILS:
@@ -206,6 +254,23 @@ class Contact:
             raise ValueError(f"contact {self.name}: offset_m expected >= 0, got {self.offset_m!r}")
         if not _check_finite(f"contact {self.name}: hertz_scale", self.hertz_scale) > 0.0:
             raise ValueError(f"contact {self.name}: hertz_scale expected > 0, got {self.hertz_scale!r}")
+
+
+@dataclass(frozen=True)
+class Observables:
+    """The state names the analyses read a wagon by (docs/analyses.md), declared by its layout.
+
+    Attributes
+    ----------
+    floor_bounce, floor_pitch : str
+        The car body's bounce and pitch: the floor points' vertical motion (railway criteria, ride spectra).
+    bogie_bounce : str
+        The leading bogie's bounce: the paper's second reading beside the car body's (its figures, Rosenstein).
+    """
+
+    floor_bounce: str
+    floor_pitch: str
+    bogie_bounce: str
 
 
 @dataclass(frozen=True)
@@ -264,6 +329,58 @@ class Layout:
     def wheel_offsets_m(self) -> tuple[float, ...]:
         """Each wheel's distance behind the leading wheelset [m], leading first."""
         return tuple(c.offset_m for c in self.contacts)
+
+    @property
+    def points(self) -> tuple[Point, ...]:
+        """Every suspension end and contact point, in layout order."""
+        return (*(p for sus in self.suspensions for p in (sus.upper, sus.lower)), *(c.point for c in self.contacts))
+
+    @property
+    def is_planar(self) -> bool:
+        """Whether the layout lies in the track's vertical centre plane (docs/model.md §2): every body in bounce
+        and pitch only, every suspension vertical, every point on the centre line and one wheel per wheelset
+        (``hertz_scale`` 1). The quarter and half wagons are; the full one is not."""
+        return (all(set(b.coordinates) <= {"z", "pitch"} for b in self.bodies)
+                and all(s.direction == "vertical" for s in self.suspensions)
+                and all(p.y_m == 0.0 for p in self.points)
+                and all(c.hertz_scale == 1.0 for c in self.contacts))
+
+    def check_supported(self, engine: str, *, coordinates: tuple[str, ...], planar: bool = False,
+                        directions: tuple[str, ...] = ("vertical",), normal_laws: tuple[str, ...] = ("hertz",),
+                        tangential_laws: tuple[str, ...] = ("none",)) -> None:
+        """``ValueError`` naming the first thing of this layout that ``engine``'s builder does not build.
+
+        ``coordinates``, ``directions`` and the laws are what the builder supports; ``planar`` says it builds
+        only a planar layout (:attr:`is_planar`). An engine calls this before it builds anything, so a layout it
+        cannot build is refused by name rather than built wrong.
+        """
+        for b in self.bodies:
+            extra = [c for c in b.coordinates if c not in coordinates]
+            if extra:
+                raise ValueError(f"model: {engine} supports bodies in {coordinates} only; the {self.kind} layout's "
+                                 f"{b.name} has {tuple(extra)}")
+        for sus in self.suspensions:
+            if sus.direction not in directions:
+                raise ValueError(f"model: {engine} supports {' and '.join(directions)} spring-dampers only; the "
+                                 f"{self.kind} layout's {sus.name} is {sus.direction}")
+        for c in self.contacts:
+            if c.normal_law not in normal_laws or c.tangential_law not in tangential_laws:
+                raise ValueError(f"model: {engine} supports contacts with normal laws {normal_laws} and tangential "
+                                 f"laws {tangential_laws}; the {self.kind} layout's {c.name} has {c.normal_law!r} and "
+                                 f"{c.tangential_law!r}")
+        if planar and not self.is_planar:
+            raise ValueError(f"model: {engine} is planar; the {self.kind} layout has lateral points or wheel pairs")
+
+    @property
+    def observables(self) -> Observables:
+        """The wagon's readings (:class:`Observables`): the car body's bounce and pitch, the leading bogie's
+        bounce; ``ValueError`` for a layout without a car body in bounce and pitch or a bogie in bounce."""
+        carbody = next((b for b in self.bodies if b.role == "carbody"), None)
+        bogie = next((b for b in self.bodies if b.role == "bogie"), None)
+        if carbody is None or bogie is None or not {"z", "pitch"} <= set(carbody.coordinates) \
+                or "z" not in bogie.coordinates:
+            raise ValueError(f"layout {self.kind}: the wagon readings need a car body in z and pitch and a bogie in z")
+        return Observables(f"{carbody.name}_z", f"{carbody.name}_pitch", f"{bogie.name}_z")
 
     def body(self, name: str) -> LayoutBody:
         for b in self.bodies:

@@ -19,7 +19,7 @@ import numpy as np
 
 from wagon.contact import hertz_compression
 from wagon.layout import MODEL_KINDS as MODEL_KINDS  # re-exported: the registered kinds (wagon/layout.py)
-from wagon.layout import Layout, kind_layout
+from wagon.layout import Layout, coordinate_of, is_rotation, kind_layout
 from wagon.parameters import WagonParameters
 from wagon.track import Track
 from wagon.units import KMH_PER_M_S, kmh_to_m_s, m_s_to_kmh  # noqa: F401 (re-exported)
@@ -507,10 +507,10 @@ def check_static_equilibrium(eq: StaticEquilibrium, params: WagonParameters, mod
         message = "the solver's state or contact forces are not finite"
     else:
         for name, value in zip(names, q, strict=True):
-            pitch = name.endswith(("pitch", "roll"))  # an angle
-            bound = STATIC_PITCH_BOUND_RAD if pitch else STATIC_DISPLACEMENT_BOUND_M
+            angle = is_rotation(coordinate_of(name))
+            bound = STATIC_PITCH_BOUND_RAD if angle else STATIC_DISPLACEMENT_BOUND_M
             if abs(value) > bound:
-                unit = "rad" if pitch else "m"
+                unit = "rad" if angle else "m"
                 message = f"{name} = {value:.3g} {unit} is beyond the bound of {bound:g} {unit}"
                 break
     if not message and not np.all(forces > 0.0):

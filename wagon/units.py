@@ -29,9 +29,12 @@ def display_scale(state_name: str) -> tuple[float, str]:
     """Factor and unit that show a state coordinate at the edges: mrad for angles (and their rates),
     mm for displacements (and theirs).
 
-    The state names are those of docs/model.md §1.3: angles end in ``_pitch`` or ``_roll``.
+    The state names are those of docs/model.md §1.3, ``<body>_<coordinate>`` (and ``..._dot``); the coordinate
+    says whether it is an angle (:func:`wagon.layout.is_rotation`).
     """
-    base = state_name.removesuffix("_dot")
-    if base.endswith(("_pitch", "_roll")):
+    # local: wagon.layout imports the parameters, which import this module
+    from wagon.layout import coordinate_of, is_rotation
+
+    if is_rotation(coordinate_of(state_name)):
         return MRAD_PER_RAD, "mrad"
     return MM_PER_M, "mm"

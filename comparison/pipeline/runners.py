@@ -29,6 +29,7 @@ from comparison.dynamics.linear_response import BandComparison
 from comparison.dynamics.regimes import peak_to_peak
 from comparison.dynamics.results import AnalysisResult, BifurcationPoint, BruteForceResult, LyapunovResult, OrbitResult
 from comparison.pipeline.tasks import Task, TaskOutput
+from wagon.layout import kind_layout
 from wagon.model import Model, Status, WagonModel, check_speed, dof_names, kmh_to_m_s
 
 #: Default samples per forcing period of the dense profile of an orbit: 400 resolves the
@@ -591,8 +592,8 @@ class RosensteinPair(AnalysisResult):
 
 
 def bogie_coordinate(model: str) -> str:
-    """The bogie's vertical coordinate name (the leading bogie of the half model)."""
-    return "bogie_z" if model == "quarter" else "bogie1_z"
+    """The leading bogie's vertical coordinate name (the layout's :class:`wagon.layout.Observables`)."""
+    return kind_layout(model).observables.bogie_bounce
 
 
 def run_rosenstein(task: Task, seed: np.ndarray | None) -> TaskOutput:
@@ -602,7 +603,7 @@ def run_rosenstein(task: Task, seed: np.ndarray | None) -> TaskOutput:
     s: RosensteinSettings = task.settings
     model = task.build_model()
     kw = dict(transient_periods=s.transient_periods, n_periods=s.n_periods, samples_per_period=s.samples_per_period)
-    car = mle_rosenstein(model, task.speed_m_s, "carbody_z", **kw)
+    car = mle_rosenstein(model, task.speed_m_s, model.layout.observables.floor_bounce, **kw)
     bog = mle_rosenstein(model, task.speed_m_s, bogie_coordinate(task.model), **kw)
     status = car.status if not car.status.ok else bog.status
     return TaskOutput(RosensteinPair(car, bog, status, car.message if not car.status.ok else bog.message), None)
@@ -831,7 +832,8 @@ def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
     names = model.state_names[:n]
     criteria = record_criteria(model.params, model.kinematics, names, traj.q, traj.qdot, traj.accelerations,
                                traj.contact_forces, eq.contact_forces, s.fs_hz, s.transient_s)
-    iz, ip = names.index("carbody_z"), names.index("carbody_pitch")
+    seen = model.layout.observables
+    iz, ip = names.index(seen.floor_bounce), names.index(seen.floor_pitch)
     a = floor_acceleration(traj.accelerations[:, iz], traj.q[:, ip], traj.qdot[:, ip], traj.accelerations[:, ip],
                            0.0, model.kinematics)
     nper = int(round(s.segment_s * s.fs_hz))
