@@ -49,7 +49,7 @@ STATIC_RESIDUAL_LIMIT = 1.0e-9
 
 
 class ExudynModel(WagonShape):
-    """The quarter or half wagon as an Exudyn multibody system (exact planar kinematics).
+    """The quarter, half or full wagon as an Exudyn multibody system (exact kinematics).
 
     Parameters
     ----------
@@ -380,7 +380,7 @@ def build_model(
     solver: SolverSettings | None = None,
     contact_function: str = "symbolic",
 ) -> ExudynModel:
-    """Build the Exudyn quarter or half wagon (the registry's ``exudyn`` factory).
+    """Build the Exudyn quarter, half or full wagon (the registry's ``exudyn`` factory).
 
     Parameters
     ----------

@@ -24,7 +24,7 @@ def build_model(
     kinematics: str | None = "paper",
     solver: SolverSettings | None = None,
 ) -> ReferenceModel:
-    """The reference model of ``params`` ("quarter" or "half"), on its cosine or random track.
+    """The reference model of ``params`` (a model kind: "quarter", "half" or "full"), on its cosine or random track.
 
     Parameters
     ----------

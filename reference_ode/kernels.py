@@ -1,7 +1,7 @@
 """Compiled (numba) right-hand sides, Jacobians and fixed-step RK4 loops.
 
 Everything here works on a :class:`System`, a named tuple of arrays built once
-per model by :func:`reference_ode.rhs.make_system`, and writes into arrays the
+per model by :func:`reference_ode.model.make_system`, and writes into arrays the
 caller provides, so the step loops allocate nothing. The wheel-rail law and the
 irregularity are the shared definitions of ``wagon.contact`` and
 ``wagon.track``, compiled here, not re-typed.

@@ -22,7 +22,7 @@ def test_compare_at_a_chaotic_speed_has_no_failing_engine_row(tmp_path, capsys):
                      "--speeds", "60,170", "--out", str(out), "--no-progress"])
     capsys.readouterr()
     with (out / "metrics.csv").open(encoding="utf-8") as fh:
-        rows = [r for r in csv.DictReader(fh) if r["comparison"] == "engine"]
+        rows = [r for r in csv.DictReader(fh) if r["comparison"] == "engine:exudyn"]
     assert code == 0
     assert [r for r in rows if r["verdict"] not in ("pass", "n/a")] == []
     [chaotic] = [r for r in rows if r["analysis"] == "time_history" and float(r["speed_kmh"]) == 170.0]

@@ -170,7 +170,7 @@ def test_tiny_study_engine_metrics_pass_and_no_cell_is_missing(report: Path):
 
     with (report / "metrics.csv").open(encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    engine = [r for r in rows if r["comparison"] == "engine"]
+    engine = [r for r in rows if r["comparison"].startswith("engine:")]
     assert engine
     assert [r for r in engine if r["verdict"] not in ("pass", "n/a")] == []
     assert all(r["detail"] for r in engine if r["verdict"] == "n/a")  # N/A always says why

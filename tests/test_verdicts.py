@@ -402,7 +402,7 @@ def test_compare_writes_the_metrics_of_its_store_and_exits_by_the_engine_verdict
     assert main(argv) == 1
     printed = capsys.readouterr().out
     assert re.search(r"\b0 computed\b", printed), printed
-    assert re.search(r"engine\s+static\s+FAIL\s+1/2", printed), printed
+    assert re.search(r"engine:exudyn\s+static\s+FAIL\s+1/2", printed), printed
     failed = [r for r in _csv_rows(out / "metrics.csv") if r["verdict"] == FAIL]
     assert [(r["comparison"], r["analysis"], r["name"]) for r in failed] == [
         (ENG, "static", "max |dq| / |q| (static displacements)")]

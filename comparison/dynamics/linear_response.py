@@ -46,7 +46,7 @@ import scipy.signal
 
 from comparison.dynamics.results import AnalysisResult
 from wagon.layout import Layout, Point
-from wagon.model import Status
+from wagon.model import Status, Trajectory, WagonModel
 from wagon.parameters import WagonParameters
 from wagon.random_track import vertical_psd
 from wagon.track import RANDOM_PROFILE_DX_M
@@ -83,7 +83,12 @@ class LinearSystem:
 
 
 def linear_system(layout: Layout, params: WagonParameters, static_loads_n: np.ndarray) -> LinearSystem:
-    """The linearised wagon of ``layout`` (module docstring), Hertz tangents at ``static_loads_n`` [N] per contact."""
+    """The linearised wagon of ``layout`` (module docstring), Hertz tangents at ``static_loads_n`` [N] per contact.
+
+    The small-angle vertical kinematics of :func:`point_direction`: bodies in bounce, pitch and roll, vertical
+    spring-dampers and Hertz contacts; any other layout is refused by name (it would be linearised wrong).
+    """
+    layout.check_supported("the linear prediction", coordinates=("z", "pitch", "roll"))
     n = layout.n_dof
     M = np.zeros((n, n))
     for body in layout.bodies:
@@ -308,3 +313,58 @@ def startup_deficit(decay_rate_per_s: float, transient_s: float, record_s: float
         return 1.0
     two_s = 2.0 * decay_rate_per_s
     return float(math.exp(-two_s * transient_s) * -math.expm1(-two_s * record_s) / (two_s * record_s))
+
+
+@dataclass(frozen=True)
+class FloorSpectrum:
+    """A ride record's centre floor acceleration spectrum and, on random track, its linear prediction.
+
+    Attributes
+    ----------
+    f_hz : ndarray, shape (k,)
+        Welch bins up to the highest frequency asked for [Hz].
+    psd : ndarray, shape (k,)
+        One-sided PSD of the centre floor point's acceleration [(m/s^2)^2/Hz] (Hann, 50 % overlap).
+    n_segments : int
+        Welch segments averaged.
+    expected : ndarray, shape (k,) or (0,)
+        The prediction's expected Welch PSD at the same bins (random track; empty otherwise).
+    check : BandComparison or None
+        Band powers against the prediction (random track).
+    sperling_relative_se : float
+        Standard error of Sperling's index from the record's length, relative [-] (NaN without a prediction).
+    """
+
+    f_hz: np.ndarray
+    psd: np.ndarray
+    n_segments: int
+    expected: np.ndarray
+    check: BandComparison | None
+    sperling_relative_se: float
+
+
+def floor_spectrum(model: WagonModel, traj: Trajectory, static_loads_n: np.ndarray, speed_m_s: float, fs_hz: float,
+                   segment_s: float, max_hz: float) -> FloorSpectrum:
+    """The centre floor point's acceleration of a ride record (``traj`` sampled at ``fs_hz``), its Welch PSD over
+    ``segment_s`` segments up to ``max_hz``, and on random track the linear prediction it is compared with
+    (:func:`expected_welch_psd`, :func:`band_comparison`; docs/analyses.md §10)."""
+    from comparison.dynamics.criteria import SPERLING_BAND_HZ, SPERLING_EXPONENT, floor_acceleration, sperling_weighting
+
+    names = model.state_names[: model.n_dof]
+    seen = model.layout.observables
+    iz, ip = names.index(seen.floor_bounce), names.index(seen.floor_pitch)
+    a = floor_acceleration(traj.accelerations[:, iz], traj.q[:, ip], traj.qdot[:, ip], traj.accelerations[:, ip],
+                           0.0, model.kinematics)
+    nper = int(round(segment_s * fs_hz))
+    f, pxx = scipy.signal.welch(a, fs=fs_hz, window="hann", nperseg=nper, noverlap=nper // 2, detrend="constant")
+    n_seg = 1 + (a.size - nper) // (nper // 2)
+    keep = f <= max_hz
+    expected, check, wz_se = np.zeros(0), None, math.nan
+    if model.track.kind == "random":
+        prediction = expected_welch_psd(model.layout, model.params, static_loads_n, 0.0, speed_m_s, fs_hz, nper)
+        expected = prediction.welch[keep]
+        check = band_comparison(f[keep], pxx[keep], prediction, a.size / fs_hz)
+        fine_f = np.arange(1, prediction.fine.size + 1) * prediction.fine_df_hz
+        weighted = sperling_weighting(fine_f) ** 2 * prediction.fine
+        wz_se = SPERLING_EXPONENT * band_relative_se(prediction.fine_df_hz, weighted, SPERLING_BAND_HZ, a.size / fs_hz)
+    return FloorSpectrum(f[keep], pxx[keep], int(n_seg), expected, check, float(wz_se))

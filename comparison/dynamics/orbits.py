@@ -915,3 +915,25 @@ def match_multipliers(a: np.ndarray, b: np.ndarray) -> float:
         j = int(np.argmin([abs(mu - x) for x in left]))
         worst = max(worst, abs(mu - left.pop(j)))
     return worst
+
+
+def fd_multiplier_errors(model: Model, orbit: OrbitResult, steps: np.ndarray) -> np.ndarray:
+    """The central-difference Floquet multipliers' error against ``orbit``'s at each relative FD step.
+
+    ``orbit`` is a converged orbit whose multipliers come from the exact tangent; at each step ``h`` of ``steps``
+    the monodromy is recomputed by central differences (:func:`period_map_jacobian`, ``fd_rel_step=h``) at the
+    same section state, and its eigenvalues are matched to the exact ones (:func:`match_multipliers`):
+    truncation O(h^2) against round-off O(eps / h) (docs/analyses.md §8.5). A step whose flow fails gives NaN.
+
+    Returns
+    -------
+    ndarray, shape (len(steps),)
+        ``max |mu_FD - mu_tangent|`` after matching [-].
+    """
+    duration = orbit.period_n * orbit.period_s
+    errors = []
+    for h in np.asarray(steps, dtype=float):
+        _, jac, status, _, *_ = period_map_jacobian(model, orbit.poincare_state, orbit.t0_s, duration, orbit.speed,
+                                                    method="fd-central", fd_rel_step=float(h))
+        errors.append(match_multipliers(np.linalg.eigvals(jac), orbit.multipliers) if status.ok else math.nan)
+    return np.array(errors)

@@ -24,13 +24,13 @@ from comparison.dynamics import bifurcation as bf_defaults
 from comparison.dynamics import invariants as _invariants
 from comparison.dynamics import lyapunov as lyap_defaults
 from comparison.dynamics import orbits as orbits_defaults
-from comparison.dynamics.criteria import SPERLING_WELCH_SEGMENT_S, RideCriteria, orbit_criteria
+from comparison.dynamics.criteria import SPERLING_WELCH_SEGMENT_S, RideCriteria
 from comparison.dynamics.linear_response import BandComparison
-from comparison.dynamics.regimes import peak_to_peak
+from comparison.dynamics.profiles import OrbitProfile, orbit_profile
 from comparison.dynamics.results import AnalysisResult, BifurcationPoint, BruteForceResult, LyapunovResult, OrbitResult
 from comparison.pipeline.tasks import Task, TaskOutput
-from wagon.layout import kind_layout
-from wagon.model import Model, Status, WagonModel, check_speed, dof_names, kmh_to_m_s
+from wagon.layout import coordinate_of, is_rotation, kind_layout
+from wagon.model import Status, check_speed, dof_names, kmh_to_m_s
 
 #: Default samples per forcing period of the dense profile of an orbit: 400 resolves the
 #: contact-loss fraction to 0.25 % of a period and the wheel force peaks of the ~10 Hz
@@ -81,49 +81,6 @@ class OrbitSettings:
 
 
 @dataclass(frozen=True, eq=False)
-class OrbitProfile(AnalysisResult):
-    """One period of a converged orbit, densely sampled.
-
-    Attributes
-    ----------
-    samples_per_period : int
-        Samples per forcing period (the orbit's ``period_n`` periods are all sampled).
-    q_static : ndarray, shape (n_dof,)
-        Static equilibrium the relative fields refer to [m, rad].
-    peak_to_peak : ndarray, shape (n_dof,)
-        ``max q - min q`` over the orbit [m, rad].
-    max_rel_static : ndarray, shape (n_dof,)
-        ``max |q - q_static|`` over the orbit [m, rad].
-    min_contact_force_n, max_contact_force_n : float
-        Extremes of the wheel-rail forces over all wheels [N].
-    contact_loss_fraction : ndarray, shape (n_wheels,)
-        Fraction of the orbit's samples with zero wheel-rail force, per wheel.
-    status : Status
-    message : str
-    criteria : RideCriteria or None
-        Ride comfort and running safety from the orbit's own harmonics and force samples
-        (:func:`comparison.dynamics.criteria.orbit_criteria`); ``None`` for a model that is not a wagon.
-    extreme_q : ndarray, shape (n_dof,), or None
-        The displacements at the orbit's extreme: the sample farthest from static equilibrium, each coordinate
-        scaled by its peak-to-peak (the deflected shape a report draws) [m, rad].
-    """
-
-    result_type: ClassVar[str] = "orbit_profile"
-
-    samples_per_period: int
-    q_static: np.ndarray
-    peak_to_peak: np.ndarray
-    max_rel_static: np.ndarray
-    min_contact_force_n: float
-    max_contact_force_n: float
-    contact_loss_fraction: np.ndarray
-    status: Status
-    message: str = ""
-    criteria: RideCriteria | None = None
-    extreme_q: np.ndarray | None = None
-
-
-@dataclass(frozen=True, eq=False)
 class OrbitPoint(AnalysisResult):
     """The ``orbit`` task's result: the shooting result and, when it converged, the orbit's profile.
 
@@ -153,52 +110,6 @@ class OrbitPoint(AnalysisResult):
     message: str = ""
     route: str = ""
     routes_tried: tuple[str, ...] = ()
-
-
-def orbit_profile(model: Model, orbit: OrbitResult, samples_per_period: int) -> OrbitProfile:
-    """Simulate one period of ``orbit`` from its Poincare state and measure amplitudes and contact."""
-    n_samples = int(samples_per_period) * orbit.period_n
-    duration = orbit.period_n * orbit.period_s
-    # the end point n T is the start point again: sample [t0, t0 + nT) once each
-    t_eval = orbit.t0_s + duration * np.arange(n_samples) / n_samples
-    eq = model.static_equilibrium()
-    traj = model.simulate(orbit.poincare_state, t_eval, orbit.speed, t0=orbit.t0_s)
-    n_dof, n_wheels = model.n_dof, model.n_wheels
-    if not traj.status.ok or traj.t.size != n_samples:
-        nan = np.full(n_dof, np.nan)
-        return OrbitProfile(
-            samples_per_period=int(samples_per_period),
-            q_static=eq.q,
-            peak_to_peak=nan,
-            max_rel_static=nan,
-            min_contact_force_n=math.nan,
-            max_contact_force_n=math.nan,
-            contact_loss_fraction=np.full(n_wheels, np.nan),
-            status=traj.status if not traj.status.ok else Status.SOLVER_FAILURE,
-            message=traj.message or "orbit profile: fewer samples than requested",
-        )
-    q = traj.q
-    forces = traj.contact_forces
-    criteria = None
-    if isinstance(model, WagonModel):
-        criteria = orbit_criteria(model.params, model.kinematics, model.state_names[:n_dof], q, forces,
-                                  eq.contact_forces, duration)
-    ptp = peak_to_peak(q)
-    scaled = (q - eq.q) / np.where(ptp > 0.0, ptp, 1.0)
-    extreme_q = q[int(np.argmax(np.linalg.norm(scaled, axis=1)))]
-    return OrbitProfile(
-        samples_per_period=int(samples_per_period),
-        q_static=eq.q,
-        peak_to_peak=ptp,
-        max_rel_static=np.max(np.abs(q - eq.q), axis=0),
-        # a model without wheels (a toy period map) has no contact forces to take extremes of
-        min_contact_force_n=float(forces.min()) if forces.size else math.nan,
-        max_contact_force_n=float(forces.max()) if forces.size else math.nan,
-        contact_loss_fraction=np.mean(forces <= 0.0, axis=0),
-        status=Status.SUCCESS,
-        criteria=criteria,
-        extreme_q=extreme_q,
-    )
 
 
 def run_orbit(task: Task, seed: np.ndarray | None) -> TaskOutput:
@@ -678,7 +589,7 @@ def run_settling(task: Task, seed: np.ndarray | None) -> TaskOutput:
         ptp = profile.peak_to_peak
         mu = float(np.abs(orbit.multipliers[0]))
         # only translational coordinates: their range is in metres and comparable
-        cols = [j for j, n in enumerate(dof_names(task.model)) if n.endswith("_z")]
+        cols = [j for j, n in enumerate(dof_names(task.model)) if not is_rotation(coordinate_of(n))]
         distance = np.max(np.abs(q_rel[:, cols] - q_star[cols]) / ptp[cols], axis=1)
         decay = math.log(mu) / T
     else:
@@ -798,16 +709,8 @@ class RideResult(AnalysisResult):
 
 def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
     """Simulate from static equilibrium on the case's track and record the criteria and the spectrum."""
-    import scipy.signal
-
-    from comparison.dynamics.criteria import (
-        SPERLING_BAND_HZ,
-        SPERLING_EXPONENT,
-        floor_acceleration,
-        record_criteria,
-        sperling_weighting,
-    )
-    from comparison.dynamics.linear_response import band_comparison, band_relative_se, expected_welch_psd
+    from comparison.dynamics.criteria import record_criteria
+    from comparison.dynamics.linear_response import floor_spectrum
 
     s: RideSettings = task.settings
     model = task.build_model()
@@ -832,26 +735,10 @@ def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
     names = model.state_names[:n]
     criteria = record_criteria(model.params, model.kinematics, names, traj.q, traj.qdot, traj.accelerations,
                                traj.contact_forces, eq.contact_forces, s.fs_hz, s.transient_s)
-    seen = model.layout.observables
-    iz, ip = names.index(seen.floor_bounce), names.index(seen.floor_pitch)
-    a = floor_acceleration(traj.accelerations[:, iz], traj.q[:, ip], traj.qdot[:, ip], traj.accelerations[:, ip],
-                           0.0, model.kinematics)
-    nper = int(round(s.segment_s * s.fs_hz))
-    f, pxx = scipy.signal.welch(a, fs=s.fs_hz, window="hann", nperseg=nper, noverlap=nper // 2, detrend="constant")
-    n_seg = 1 + (a.size - nper) // (nper // 2)
-    keep = f <= RIDE_PSD_MAX_HZ
-    expected, check, wz_se = empty, None, math.nan
-    if kind == "random":
-        prediction = expected_welch_psd(model.layout, model.params, eq.contact_forces, 0.0, task.speed_m_s,
-                                        s.fs_hz, nper)
-        expected = prediction.welch[keep]
-        check = band_comparison(f[keep], pxx[keep], prediction, a.size / s.fs_hz)
-        fine_f = np.arange(1, prediction.fine.size + 1) * prediction.fine_df_hz
-        weighted = sperling_weighting(fine_f) ** 2 * prediction.fine
-        wz_se = SPERLING_EXPONENT * band_relative_se(prediction.fine_df_hz, weighted, SPERLING_BAND_HZ,
-                                                     a.size / s.fs_hz)
-    return TaskOutput(RideResult(task.speed_m_s, kind, criteria, f[keep], pxx[keep], int(n_seg), expected, check,
-                                 Status.SUCCESS, sperling_relative_se=float(wz_se)), None)
+    spectrum = floor_spectrum(model, traj, eq.contact_forces, task.speed_m_s, s.fs_hz, s.segment_s, RIDE_PSD_MAX_HZ)
+    return TaskOutput(RideResult(task.speed_m_s, kind, criteria, spectrum.f_hz, spectrum.psd, spectrum.n_segments,
+                                 spectrum.expected, spectrum.check, Status.SUCCESS,
+                                 sperling_relative_se=spectrum.sperling_relative_se), None)
 
 
 # -- the finite-difference step study of the Floquet multipliers (docs/analyses.md §8.5) ----------
@@ -939,17 +826,9 @@ def run_fd_steps(task: Task, seed: np.ndarray | None) -> TaskOutput:
         result = FdStepResult(task.speed_m_s, steps, np.full(steps.size, np.nan), orbit.multipliers, math.nan,
                               orbit.status, f"no period-{o.period_n} orbit at this speed: {orbit.message}")
         return TaskOutput(result, None)
-    errors = []
-    duration = orbit.period_n * orbit.period_s
-    for h in steps:
-        _, jac, status, message, *_ = orbits.period_map_jacobian(
-            model, orbit.poincare_state, orbit.t0_s, duration, task.speed_m_s, method="fd-central", fd_rel_step=h)
-        if not status.ok:
-            errors.append(math.nan)
-            continue
-        errors.append(orbits.match_multipliers(np.linalg.eigvals(jac), orbit.multipliers))
+    errors = orbits.fd_multiplier_errors(model, orbit, steps)
     profile = orbit_profile(model, orbit, PROFILE_SAMPLES_PER_PERIOD)
-    result = FdStepResult(task.speed_m_s, steps, np.array(errors), orbit.multipliers, profile.min_contact_force_n,
+    result = FdStepResult(task.speed_m_s, steps, errors, orbit.multipliers, profile.min_contact_force_n,
                           Status.SUCCESS)
     return TaskOutput(result, orbit.poincare_state)
 
