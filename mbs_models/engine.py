@@ -28,6 +28,7 @@ from mbs_models.spatial import SpatialSystem, check_spatial
 from wagon.contact import hertz_compression, hertz_stiffness
 from wagon.layout import Layout, layout
 from wagon.model import (
+    NO_WEIGHT_SCALE_N,
     FlowResult,
     LinearModes,
     SolverSettings,
@@ -158,14 +159,20 @@ class ExudynModel(WagonShape):
             self.params, self.layout, self.track, n_copies=1, contact_function=contact, speed_m_s=1.0,
             flat_track=True,
         )
-        weights = np.array([b.mass_kg for b in self.layout.bodies]) * self.params.environment.gravity_m_per_s2
+        plane = self.layout.plane
+        weighted = plane is None or plane.gravity  # no weight in the horizontal plane
+        weights = np.array([b.mass_kg for b in self.layout.bodies]) * (
+            self.params.environment.gravity_m_per_s2 if weighted else 0.0)
         weight = float(weights.max())
-        if not weight > 0.0:
+        if self.n_wheels and not weight > 0.0:
             # no load on the Hertz contacts: their stiffness vanishes and the residual has no scale
             return self._failed_static(ps, f"the wagon has no weight (largest weight {weight:g} N): gravity must be "
                                        "positive")
+        if not self.n_wheels:
+            # no wheel: the spring-dampers alone hold the bodies, and a model without weight rests at the reference
+            weight = max(weight, NO_WEIGHT_SCALE_N)
         y_start = np.zeros(2 * self.n_dof)
-        share = weights.sum() / self.n_wheels
+        share = weights.sum() / max(self.n_wheels, 1)
         for c in self.layout.contacts:
             # a wheel of law F = c (delta / G)^(3/2) carries its share at delta = G (share / c)^(2/3)
             y_start[self.layout.dof_index(c.wheelset, "z")] = hertz_compression(

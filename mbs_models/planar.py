@@ -23,6 +23,10 @@ wagon of docs/model.md §5):
   (An ``ObjectConnectorSpringDamper`` would act along the line between the
   points, which tilts as the bodies pitch: not the paper's vertical spring.)
 * **Gravity**: a ``LoadForceVector`` ``(0, -m g, 0)`` at each body's centre.
+* **The plane** (:class:`wagon.layout.Plane`): the wagon lies in the vertical plane. A layout in the horizontal
+  plane (lateral displacement ``y`` and yaw, lateral spring-dampers) is built the same way with Exudyn's ``y``
+  as the lateral axis: a point at ``s`` moves by ``s sin(psi)`` laterally, the same map ``q_ours = -q_exudyn``
+  holds, and there is no weight.
 * **Wheel-rail contact**: ``ObjectConnectorCoordinateSpringDamper`` from
   ground to each wheelset coordinate with the Hertz law as a spring-force
   user function (:mod:`mbs_models.contact`); on a random track the symbolic
@@ -53,7 +57,7 @@ from mbs_models.contact import (
     python_user_function,
     symbolic_user_function,
 )
-from wagon.layout import Layout, LayoutBody, Point
+from wagon.layout import PLANES, Layout, LayoutBody, Point
 from wagon.parameters import WagonParameters
 from wagon.track import CosineTrack, RandomTrack
 
@@ -66,8 +70,10 @@ WHEELSET_HEIGHT_ABOVE_RADIUS_M = 0.0
 BOGIE_HEIGHT_ABOVE_AXLE_M = 0.35
 CARBODY_HEIGHT_ABOVE_BOGIE_M = 1.2
 
-#: The coordinates a body of this planar system may have: ``(z, pitch)`` (rigid body 2D) or ``(z,)`` (mass 1D).
-_PLANAR_COORDINATES = (("z", "pitch"), ("z",))
+#: The coordinates and spring-damper directions of this planar system: each body's translation and rotation in its
+#: layout's plane (wagon.layout.PLANES), built alike in Exudyn's x-y plane (module docstring).
+_COORDINATES = tuple(c for plane in PLANES for c in (plane.translation, plane.rotation))
+_DIRECTIONS = tuple(plane.direction for plane in PLANES)
 
 
 def reference_heights_m(params: WagonParameters) -> dict[str, float]:
@@ -80,12 +86,14 @@ def reference_heights_m(params: WagonParameters) -> dict[str, float]:
 
 def check_planar(layout: Layout, track: PlanarTrack) -> None:
     """``ValueError`` unless this planar system can build ``layout`` under ``track`` (bounce and pitch, one rail)."""
-    layout.check_supported("the Exudyn planar wagon", coordinates=("z", "pitch"), planar=True)
+    layout.check_supported("the Exudyn planar wagon", coordinates=_COORDINATES, planar=True, directions=_DIRECTIONS)
+    plane = layout.plane
+    shapes = ((plane.translation, plane.rotation), (plane.translation,))
     for b in layout.bodies:
-        # the builder's bodies: a 2D rigid body in (z, pitch) or a 1D mass in z
-        if b.coordinates not in _PLANAR_COORDINATES:
-            raise ValueError(f"model: the Exudyn planar wagon has bodies in (z, pitch) or (z); the {layout.kind} "
-                             f"layout's {b.name} has {b.coordinates}")
+        # the builder's bodies: a 2D rigid body in translation and rotation, or a 1D mass in translation
+        if b.coordinates not in shapes:
+            raise ValueError(f"model: the Exudyn planar wagon has bodies in {shapes[0]} or {shapes[1]}; the "
+                             f"{layout.kind} layout's {b.name} has {b.coordinates}")
     if isinstance(track, RandomTrack):
         if any(r != "vertical" for r in track.wheel_rails):
             raise ValueError(f"track: the planar Exudyn wagon's wheels read the centre line, got {track.wheel_rails}")
@@ -165,8 +173,10 @@ class PlanarSystem:
             body = layout.body(point.body)
             return np.array([body.s_m + point.s_m, heights[body.role]])
 
+        plane = layout.plane
+
         def is_rigid(body: LayoutBody) -> bool:
-            return "pitch" in body.coordinates
+            return plane.rotation in body.coordinates
 
         copies: list[tuple[dict[str, exu.NodeIndex], list[exu.ObjectIndex]]] = []
         for _ in range(n_copies):
@@ -175,10 +185,9 @@ class PlanarSystem:
             for b in layout.bodies:
                 if is_rigid(b):
                     node = mbs.AddNode(eii.NodeRigidBody2D(referenceCoordinates=[b.s_m, heights[b.role], 0.0]))
-                    body = mbs.AddObject(
-                        eii.ObjectRigidBody2D(mass=b.mass_kg, inertia=b.pitch_inertia_kg_m2, nodeNumber=node)
-                    )
-                    # Bounce and pitch only: the horizontal coordinate is fixed to ground.
+                    body = mbs.AddObject(eii.ObjectRigidBody2D(
+                        mass=b.mass_kg, inertia=getattr(b, f"{plane.rotation}_inertia_kg_m2"), nodeNumber=node))
+                    # Translation and rotation in the plane only: the longitudinal coordinate is fixed to ground.
                     mx = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=0))
                     mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[ground_coordinate, mx]))
                 else:
@@ -193,8 +202,9 @@ class PlanarSystem:
                     )
                 nodes[b.name] = node
                 bodies[b.name] = body
-                centre = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=body, localPosition=[0.0, 0.0, 0.0]))
-                mbs.AddLoad(eii.LoadForceVector(markerNumber=centre, loadVector=[0.0, -b.mass_kg * gravity, 0.0]))
+                if plane.gravity:
+                    centre = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=body, localPosition=[0.0, 0.0, 0.0]))
+                    mbs.AddLoad(eii.LoadForceVector(markerNumber=centre, loadVector=[0.0, -b.mass_kg * gravity, 0.0]))
 
             for sus in layout.suspensions:
                 # Markers [upper, lower] between bodies; [ground, upper] on ground (the ground marker second

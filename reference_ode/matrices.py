@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wagon.layout import Layout, layout
+from wagon.layout import PLANES, Layout, layout
 from wagon.parameters import WagonParameters
 
 #: Body index of the fixed ground in :class:`SpringDamper` (it has no coordinates).
@@ -22,17 +22,18 @@ GROUND = -1
 
 @dataclass(frozen=True)
 class RigidBody:
-    """A body in bounce (and pitch, when ``pitch_dof >= 0``).
+    """A body in its plane's translation (and rotation, when ``pitch_dof >= 0``): bounce and pitch in the vertical
+    plane, lateral displacement and yaw in the horizontal one (:class:`wagon.layout.Plane`).
 
     Attributes
     ----------
     name : str
     z_dof : int
-        Index of its vertical coordinate [m] in ``q``.
+        Index of its translation [m] in ``q`` (bounce in the wagon).
     pitch_dof : int
-        Index of its pitch [rad] in ``q``, or -1 for a body in bounce only (a wheelset).
+        Index of its rotation [rad] in ``q``, or -1 for a body in translation only (a wheelset).
     mass_kg, pitch_inertia_kg_m2 : float
-        Mass and pitch inertia about the centre of mass (0 when ``pitch_dof < 0``).
+        Mass and the inertia of its rotation about the centre of mass (0 when ``pitch_dof < 0``).
     """
 
     name: str
@@ -79,10 +80,14 @@ class Topology:
     #: ``q`` index of the wheelset of each contact, leading first, shape (n_wheels,)
     wheel_dofs: tuple[int, ...]
     n_dof: int
+    #: Whether gravity acts along the bodies' translation (the vertical plane; not the horizontal one)
+    weighted: bool = True
 
 
-#: The coordinates this engine's equations have (planar bounce and pitch; roll is not written yet).
-SUPPORTED_COORDINATES = ("z", "pitch")
+#: The coordinates of these planar equations: each body's translation and rotation in its layout's plane
+#: (wagon.layout.PLANES: bounce and pitch in the vertical plane, lateral displacement and yaw in the horizontal).
+SUPPORTED_COORDINATES = tuple(c for plane in PLANES for c in (plane.translation, plane.rotation))
+SUPPORTED_DIRECTIONS = tuple(plane.direction for plane in PLANES)
 
 
 def topology(params: WagonParameters, model: str) -> Topology:
@@ -104,12 +109,15 @@ def topology(params: WagonParameters, model: str) -> Topology:
 
 def topology_of(lay: Layout) -> Topology:
     """:func:`topology` of a given layout (see there)."""
-    lay.check_supported("the reference engine (planar equations)", coordinates=SUPPORTED_COORDINATES, planar=True)
+    lay.check_supported("the reference engine (planar equations)", coordinates=SUPPORTED_COORDINATES, planar=True,
+                        directions=SUPPORTED_DIRECTIONS)
+    plane = lay.plane
+    u, rot = plane.translation, plane.rotation
     index = {b.name: i for i, b in enumerate(lay.bodies)}
     bodies = tuple(
         RigidBody(
-            b.name, lay.dof_index(b.name, "z"), lay.dof_index(b.name, "pitch"), b.mass_kg,
-            b.pitch_inertia_kg_m2 if "pitch" in b.coordinates else 0.0,
+            b.name, lay.dof_index(b.name, u), lay.dof_index(b.name, rot), b.mass_kg,
+            getattr(b, f"{rot}_inertia_kg_m2") if rot in b.coordinates else 0.0,
         )
         for b in lay.bodies
     )
@@ -127,7 +135,8 @@ def topology_of(lay: Layout) -> Topology:
         for sus in lay.suspensions
     )
     wheel_dofs = tuple(lay.dof_index(c.wheelset, "z") for c in lay.contacts)
-    return Topology(model=lay.kind, bodies=bodies, elements=elements, wheel_dofs=wheel_dofs, n_dof=lay.n_dof)
+    return Topology(model=lay.kind, bodies=bodies, elements=elements, wheel_dofs=wheel_dofs, n_dof=lay.n_dof,
+                    weighted=plane.gravity)
 
 
 def element_direction(topo: Topology, element: SpringDamper) -> np.ndarray:
@@ -190,7 +199,7 @@ def assemble_topology(topo: Topology, gravity_m_per_s2: float) -> Matrices:
     Fg = np.zeros(n)
     for body in topo.bodies:
         M[body.z_dof, body.z_dof] = body.mass_kg
-        Fg[body.z_dof] = body.mass_kg * g
+        Fg[body.z_dof] = body.mass_kg * g if topo.weighted else 0.0
         if body.pitch_dof >= 0:
             M[body.pitch_dof, body.pitch_dof] = body.pitch_inertia_kg_m2
     for element in topo.elements:

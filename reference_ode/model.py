@@ -62,6 +62,7 @@ from reference_ode.newton import newton
 from wagon.layout import layout
 from wagon.model import (
     BLOWUP_BOUND,
+    NO_WEIGHT_SCALE_N,
     FlowResult,
     Kinematics,
     LinearModes,
@@ -317,16 +318,21 @@ class ReferenceModel(WagonShape):
         mats = self.matrices
         weight = float(np.max(mats.Fg))
         zeros = np.zeros(self.n_dof)
-        if not weight > 0.0:
+        if self.n_wheels and not weight > 0.0:
             # no load on the Hertz contacts: their stiffness vanishes and Newton has no scale
             return StaticEquilibrium(
                 q=zeros, contact_forces=np.zeros(self.n_wheels), residual=math.nan, status=Status.SOLVER_FAILURE,
                 message=f"the wagon has no weight (largest weight {weight:g} N): gravity must be positive",
             )
-        mean_load = float(np.sum(mats.Fg)) / self.n_wheels
-        k_hertz = 1.5 * mean_load ** (1.0 / 3.0) / self.params.hertz_coefficient
+        if self.n_wheels:
+            mean_load = float(np.sum(mats.Fg)) / self.n_wheels
+            k_hertz = 1.5 * mean_load ** (1.0 / 3.0) / self.params.hertz_coefficient
+            start_stiffness = mats.K + k_hertz * mats.H @ mats.H.T
+        else:
+            # no wheel: the spring-dampers alone hold the bodies, and a model without weight rests at the reference
+            start_stiffness, weight = mats.K, max(weight, NO_WEIGHT_SCALE_N)
         try:
-            q0 = np.linalg.solve(mats.K + k_hertz * mats.H @ mats.H.T, mats.Fg)
+            q0 = np.linalg.solve(start_stiffness, mats.Fg)
             res = newton(self._static_force, self._static_stiffness, q0, scale=weight, tol=_NEWTON_TARGET)
         except np.linalg.LinAlgError as exc:
             return StaticEquilibrium(

@@ -1,6 +1,7 @@
 """One conformance test every registered model passes: the numbered rules of ``wagon.model.Model``.
 
-Runs on every engine in the registry, both models, and every kinematics the engine supports.
+Runs on every engine in the registry, every model kind it builds, and every kinematics it supports; a model without
+wheels (tests/test_toy_kind.py) passes the same rules, its static state unloaded and its motion a free vibration.
 """
 
 import numpy as np
@@ -32,12 +33,16 @@ def test_rule_1_names_and_shapes(case):
 
 def test_rule_2_static_equilibrium(case):
     eq = case.static_equilibrium()
-    # docs/model.md §3.4/issue 2: residual below 1e-9 of the weights
+    # docs/model.md §3.4: residual below 1e-9 of the weights
     assert eq.residual < 1e-9
     assert eq.q.shape == (case.n_dof,) and eq.contact_forces.shape == (case.n_wheels,)
-    # every wheel loaded, displacements downward (gravity positive down)
-    assert np.all(eq.contact_forces > 0.0)
-    assert eq.q[0] > 0.0
+    if case.n_wheels:
+        # every wheel loaded, displacements downward (gravity positive down)
+        assert np.all(eq.contact_forces > 0.0)
+        assert eq.q[0] > 0.0
+    elif case.layout.plane is not None and not case.layout.plane.gravity:
+        # no wheel and no weight: the spring-dampers rest unstressed, at the reference
+        np.testing.assert_array_equal(eq.q, 0.0)
 
 
 def test_rule_3_linear_modes_sorted(case):
@@ -123,10 +128,22 @@ def _accel_window(model) -> np.ndarray:
     return model.track.periodic_from_s(SPEED) + 0.05 + ACCEL_DT_S * np.arange(201)
 
 
+#: Velocity given to every coordinate of a model the track does not force (no wheel) [m/s, rad/s], so it moves.
+FREE_VIBRATION_KICK = 1.0e-2
+
+
+def _start(model) -> np.ndarray:
+    """Static equilibrium; a model without wheels, which nothing forces, starts from it with every velocity kicked."""
+    y0 = model.static_equilibrium().state()
+    if not model.n_wheels:
+        y0[model.n_dof:] += FREE_VIBRATION_KICK
+    return y0
+
+
 def test_accelerations_are_the_derivative_of_the_sampled_velocities(case):
     model = _fine(case)
     t = _accel_window(model)
-    traj = model.simulate(model.static_equilibrium().state(), t, SPEED)
+    traj = model.simulate(_start(model), t, SPEED)
     assert traj.status is Status.SUCCESS, traj.message
     n = model.n_dof
     assert traj.accelerations.shape == (t.size, n)

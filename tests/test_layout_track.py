@@ -193,9 +193,11 @@ def test_periodic_analyses_refuse_a_forcing_without_period():
         compute_signals(toy, 1.0, n_periods=2, samples_per_period=8, transient_periods=0)
 
 
-def _lateral_layout() -> wl.Layout:
-    """A wheelset in lateral displacement and yaw on lateral springs to the ground: coordinates no wagon kind has."""
-    ws = wl.LayoutBody("wheelset1", "wheelset", ("y", "yaw"), 0.0, 1000.0, yaw_inertia_kg_m2=500.0)
+def _lateral_layout(coordinates=("y", "yaw")) -> wl.Layout:
+    """A wheelset in ``coordinates`` on lateral springs to the ground: coordinates no wagon kind has."""
+    ws = wl.LayoutBody("wheelset1", "wheelset", coordinates, 0.0, 1000.0,
+                       pitch_inertia_kg_m2=500.0 if "pitch" in coordinates else 0.0,
+                       yaw_inertia_kg_m2=500.0 if "yaw" in coordinates else 0.0)
     springs = tuple(wl.Suspension(f"lateral_{i}", wl.Point("wheelset1", s), wl.Point(None, s), 1.0e6, 1.0e3,
                                   direction="lateral") for i, s in enumerate((-1.0, 1.0)))
     return wl.Layout("lateral-toy", (ws,), springs, ())
@@ -203,19 +205,25 @@ def _lateral_layout() -> wl.Layout:
 
 def test_the_vocabulary_takes_any_rigid_body_coordinates_and_the_engines_refuse_what_they_do_not_build():
     lay = _lateral_layout()
-    assert lay.dof_names == ("wheelset1_y", "wheelset1_yaw") and not lay.is_planar
+    assert lay.dof_names == ("wheelset1_y", "wheelset1_yaw")
     assert [wl.is_rotation(wl.coordinate_of(n)) for n in (*lay.dof_names, "wheelset1_yaw_dot")] == [False, True, True]
-    with pytest.raises(ValueError, match=r"the reference engine \(planar equations\) supports bodies in"):
-        topology_of(lay)
+    # lateral displacement and yaw on lateral springs: the horizontal plane, which the planar engines build
+    assert lay.plane.name == "horizontal" and not lay.plane.gravity
+    assert topology_of(lay).weighted is False
+    mixed = _lateral_layout(("y", "pitch"))  # a translation of one plane, a rotation of the other
+    assert mixed.plane is None and not mixed.is_planar
+    with pytest.raises(ValueError, match=r"the reference engine \(planar equations\) is planar; .* lies in no "
+                                         r"plane of \('vertical', 'horizontal'\)"):
+        topology_of(mixed)
     with pytest.raises(ValueError, match=r"the reference engine \(3D equations\) supports bodies in .* wheelset1 "
                                          r"has \('y', 'yaw'\)"):
         from reference_ode.full import topology_of as full_topology_of
 
         full_topology_of(lay)
-    with pytest.raises(ValueError, match="the Exudyn planar wagon supports bodies in"):
-        check_planar(lay, wagon_track(PAPER, wl.layout(PAPER, "quarter")))
+    with pytest.raises(ValueError, match="the Exudyn planar wagon is planar"):
+        check_planar(mixed, wagon_track(PAPER, wl.layout(PAPER, "quarter")))
     # the wagon kinds: planar exactly where the engines build them in the plane
-    assert wl.layout(PAPER, "quarter").is_planar and wl.layout(PAPER, "half").is_planar
+    assert wl.layout(PAPER, "quarter").plane.name == "vertical" and wl.layout(PAPER, "half").is_planar
     assert not wl.layout(PAPER, "full").is_planar
 
 

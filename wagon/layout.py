@@ -55,6 +55,31 @@ NORMAL_LAWS: tuple[str, ...] = ("hertz",)
 TANGENTIAL_LAWS: tuple[str, ...] = ("none",)
 
 
+@dataclass(frozen=True)
+class Plane:
+    """A plane a planar layout may lie in (docs/model.md §2): each body's translation and rotation in it, the
+    direction its spring-dampers act in, and whether gravity acts in it.
+
+    The wagon's planar kinds lie in the vertical plane (bounce and pitch, vertical suspensions, weight); a model of
+    lateral motion lies in the horizontal plane (lateral displacement and yaw, lateral spring-dampers, no weight).
+    A planar engine builds either the same way: a point at lever arm ``s`` moves along the plane's direction by
+    ``u + s theta`` (small angle) or ``u + s sin theta`` (exact).
+    """
+
+    name: str
+    translation: str
+    rotation: str
+    direction: str
+    gravity: bool
+
+
+#: The planes a planar layout may lie in, the wagon's first.
+PLANES: tuple[Plane, ...] = (
+    Plane("vertical", "z", "pitch", "vertical", gravity=True),
+    Plane("horizontal", "y", "yaw", "lateral", gravity=False),
+)
+
+
 def is_rotation(coordinate: str) -> bool:
     """Whether ``coordinate`` (of :data:`COORDINATES`) is an angle [rad] rather than a displacement [m]."""
     if coordinate not in COORDINATES:
@@ -336,14 +361,29 @@ class Layout:
         return (*(p for sus in self.suspensions for p in (sus.upper, sus.lower)), *(c.point for c in self.contacts))
 
     @property
+    def plane(self) -> Plane | None:
+        """The :data:`PLANES` entry the layout lies in, or ``None`` when it is not planar.
+
+        A layout lies in a plane when every body has the plane's translation (and at most its rotation besides),
+        every spring-damper acts along the plane's direction and every point is on the centre line (``y = 0``).
+        Its contacts are wheel-rail ones with one wheel per wheelset (``hertz_scale`` 1), which act vertically:
+        only the vertical plane has them. The quarter and half wagons lie in the vertical plane; the full one in
+        none.
+        """
+        if not all(p.y_m == 0.0 for p in self.points) or not all(c.hertz_scale == 1.0 for c in self.contacts):
+            return None
+        for plane in PLANES:
+            if (all(plane.translation in b.coordinates and set(b.coordinates) <= {plane.translation, plane.rotation}
+                    for b in self.bodies)
+                    and all(s.direction == plane.direction for s in self.suspensions)
+                    and (plane.gravity or not self.contacts)):
+                return plane
+        return None
+
+    @property
     def is_planar(self) -> bool:
-        """Whether the layout lies in the track's vertical centre plane (docs/model.md §2): every body in bounce
-        and pitch only, every suspension vertical, every point on the centre line and one wheel per wheelset
-        (``hertz_scale`` 1). The quarter and half wagons are; the full one is not."""
-        return (all(set(b.coordinates) <= {"z", "pitch"} for b in self.bodies)
-                and all(s.direction == "vertical" for s in self.suspensions)
-                and all(p.y_m == 0.0 for p in self.points)
-                and all(c.hertz_scale == 1.0 for c in self.contacts))
+        """Whether the layout lies in one of :data:`PLANES` (:attr:`plane`)."""
+        return self.plane is not None
 
     def check_supported(self, engine: str, *, coordinates: tuple[str, ...], planar: bool = False,
                         directions: tuple[str, ...] = ("vertical",), normal_laws: tuple[str, ...] = ("hertz",),
@@ -369,7 +409,9 @@ class Layout:
                                  f"laws {tangential_laws}; the {self.kind} layout's {c.name} has {c.normal_law!r} and "
                                  f"{c.tangential_law!r}")
         if planar and not self.is_planar:
-            raise ValueError(f"model: {engine} is planar; the {self.kind} layout has lateral points or wheel pairs")
+            raise ValueError(f"model: {engine} is planar; the {self.kind} layout lies in no plane of "
+                             f"{tuple(p.name for p in PLANES)} (lateral points, wheel pairs, or bodies or "
+                             "spring-dampers out of one plane)")
 
     @property
     def observables(self) -> Observables:

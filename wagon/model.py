@@ -40,6 +40,11 @@ STATIC_DISPLACEMENT_BOUND_M = 10.0
 #: A static pitch beyond this [rad] (29 degrees) is not a wagon standing on its wheels, and far outside
 #: the small-angle (paper) equations; the largest in the presets is 0.011 rad (paper preset, quarter model).
 STATIC_PITCH_BOUND_RAD = 0.5
+
+#: Force scale [N] of the static residual of a model without weight (no wheel, and no gravity in its plane, e.g.
+#: a body in the horizontal plane): its equilibrium is the unloaded reference, and the residual is read in newtons.
+NO_WEIGHT_SCALE_N = 1.0
+
 #: Largest accepted ``|sum of contact forces - static wheel load| / static wheel load`` [-]. Equilibria
 #: accepted at the engines' residual limit (1e-9 of the largest weight, over at most 10 coordinates) are
 #: off by < 2e-8 (measured: < 4e-13 for every preset, model and engine); a spurious root is off by O(1).
@@ -499,9 +504,10 @@ def check_static_equilibrium(eq: StaticEquilibrium, params: WagonParameters, mod
     q = np.asarray(eq.q, dtype=float)
     forces = np.asarray(eq.contact_forces, dtype=float)
     # a full wagon's two wheels of a wheelset share the planar wheel's load (hertz_scale 1/2 each)
-    expected = sum(c.hertz_scale for c in kind_layout(model).contacts) * static_wheel_load_n(params)
+    contacts = kind_layout(model).contacts
+    expected = sum(c.hertz_scale for c in contacts) * static_wheel_load_n(params)
     message = ""
-    if not expected > 0.0:
+    if contacts and not expected > 0.0:
         message = f"the wheels carry no weight ({expected:.3g} N): gravity must be positive"
     elif not (np.all(np.isfinite(q)) and np.all(np.isfinite(forces))):
         message = "the solver's state or contact forces are not finite"
@@ -517,13 +523,13 @@ def check_static_equilibrium(eq: StaticEquilibrium, params: WagonParameters, mod
         lifted = [int(i) + 1 for i in np.flatnonzero(~(forces > 0.0))]
         message = f"wheel(s) {lifted} carry no load (every wheel is in contact at rest on flat track)"
     if not message:
-        for i, (contact, force) in enumerate(zip(kind_layout(model).contacts, forces, strict=True)):
+        for i, (contact, force) in enumerate(zip(contacts, forces, strict=True)):
             compression = hertz_compression(float(force) / contact.hertz_scale, params.hertz_coefficient)
             if compression > STATIC_COMPRESSION_BOUND_M:
                 message = (f"wheel {i + 1}'s Hertz compression {compression:.3g} m is beyond the bound of "
                            f"{STATIC_COMPRESSION_BOUND_M:g} m (a small-strain law; check wheelset.rolling_radius_m)")
                 break
-    if not message:
+    if not message and contacts:
         imbalance = abs(float(np.sum(forces)) - expected) / expected
         if not imbalance <= STATIC_BALANCE_TOL:
             message = (
