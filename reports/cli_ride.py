@@ -137,7 +137,7 @@ def _cmd_ride(args: argparse.Namespace) -> int:
     n = model.n_dof
     criteria = record_criteria(
         params, model.kinematics, model.state_names[:n], traj.q, traj.qdot, traj.accelerations, traj.contact_forces,
-        eq.contact_forces, fs, transient,
+        eq.contact_forces, fs, transient, readings=model.layout.observables,
     )
     payload = ride_payload(model, speed, criteria, fs)
     if args.json:

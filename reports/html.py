@@ -72,6 +72,7 @@ from reports.html_full import full_body
 from reports.html_regime import regime_maps_body
 from reports.html_ride import ride_body
 from wagon.files import atomic_open_text, atomic_write_text
+from wagon.layout import kind_layout
 from wagon.model import dof_names
 from wagon.parameters import WagonParameters
 from wagon.units import MM_PER_M, kmh_to_m_s
@@ -796,7 +797,7 @@ def _lyapunov_section(plan: StudyPlan, store: ResultStore, figs: Figures) -> str
 def _signal_panels(plan, store, case, model, speed, variants, role: str) -> list[Panel]:
     bog = bogie_coordinate(model)
     names = dof_names(model)
-    jc, jb = names.index("carbody_z"), names.index(bog)
+    jc, jb = names.index(kind_layout(model).observables.floor_bounce), names.index(bog)
     n = len(names)
     phase, poinc, hist, spec = [], [], [], []
     for v in variants:
@@ -919,7 +920,7 @@ def _half_quarter_section(plan: StudyPlan, store: ResultStore, figs: Figures, ca
                 rows.append(td(f"{v:g}") + td(model) + td("no orbit") + td("") + td("") + td("") + td(""))
                 continue
             names = dof_names(model)
-            jc, jb = names.index("carbody_z"), names.index(bogie_coordinate(model))
+            jc, jb = names.index(kind_layout(model).observables.floor_bounce), names.index(bogie_coordinate(model))
             key = plan.find(case, model, REF_PAPER, "orbit", v).task.key
             path = "result/profile/max_rel_static/data/"
             rows.append(td(f"{v:g}") + td(model)

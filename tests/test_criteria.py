@@ -7,6 +7,7 @@ import pytest
 import scipy.signal
 
 from comparison.dynamics import criteria
+from wagon.layout import Observables
 from wagon.parameters import load_preset
 
 FS_HZ = 1000.0  # the engines' output rate (simulate --dt-out 0.001)
@@ -193,6 +194,8 @@ def test_floor_displacement_and_acceleration():
 
 
 NAMES_Q = ("carbody_z", "carbody_pitch", "bogie_z", "bogie_pitch", "wheelset1_z", "wheelset2_z")
+#: The quarter wagon's readings (its layout's): the floor is the car body's bounce and pitch.
+READINGS = Observables("carbody_z", "carbody_pitch", "bogie_z")
 
 
 def _periodic_motion(period_s: float, n: int, amp_z: float, amp_pitch: float, f_mult: int):
@@ -210,7 +213,7 @@ def test_orbit_criteria_from_harmonics_are_the_sinusoid_formula_at_each_floor_po
     T, A, P = 0.5, 2.0e-3, 1.0e-4
     t, q, w = _periodic_motion(T, 400, A, P, 3)
     forces = np.column_stack([1e5 + 5e4 * np.cos(w * t), np.full(t.size, 2e5)])
-    got = criteria.orbit_criteria(params, "paper", NAMES_Q, q, forces, np.array([1e5, 2e5]), T)
+    got = criteria.orbit_criteria(params, "paper", NAMES_Q, q, forces, np.array([1e5, 2e5]), T, readings=READINGS)
     for point, wz, comfort in zip(criteria.floor_points(params), got.sperling_wz, got.comfort_z_m_s2, strict=True):
         # paper kinematics: floor = z + s theta, two harmonics (f and 2f) of peak w^2 A and (2w)^2 s P
         f = np.array([w, 2.0 * w]) / (2.0 * math.pi)
@@ -229,7 +232,8 @@ def test_orbit_and_record_criteria_agree_on_a_long_periodic_record():
     params = load_preset("paper")
     T, A, P = 0.4, 1.0e-3, 2.0e-4
     _, q1, w = _periodic_motion(T, 400, A, P, 2)
-    orbit = criteria.orbit_criteria(params, "exact", NAMES_Q, q1, np.full((400, 2), 1e5), np.full(2, 1e5), T)
+    orbit = criteria.orbit_criteria(params, "exact", NAMES_Q, q1, np.full((400, 2), 1e5), np.full(2, 1e5), T,
+                                    readings=READINGS)
     fs = FS_HZ
     t = np.arange(round(120.0 * fs)) / fs
     q = np.zeros((t.size, len(NAMES_Q)))
@@ -238,7 +242,7 @@ def test_orbit_and_record_criteria_agree_on_a_long_periodic_record():
     q[:, 1], qd[:, 1], qdd[:, 1] = (P * np.sin(2 * w * t), 2 * w * P * np.cos(2 * w * t),
                                     -4 * w**2 * P * np.sin(2 * w * t))
     rec = criteria.record_criteria(params, "exact", NAMES_Q, q, qd, qdd, np.full((t.size, 2), 1e5), np.full(2, 1e5),
-                                   fs, 10.0)
+                                   fs, 10.0, readings=READINGS)
     # the exact floor motion (sin theta) has tiny extra harmonics; the Welch path its stated tolerance
     assert rec.sperling_wz == pytest.approx(orbit.sperling_wz, rel=2 * criteria.SPERLING_WELCH_TOLERANCE)
     assert rec.comfort_z_m_s2 == pytest.approx(orbit.comfort_z_m_s2, rel=0.03)
@@ -250,7 +254,9 @@ def test_criteria_round_trip_and_refuse_a_model_without_a_car_body():
 
     params = load_preset("paper")
     _, q, _ = _periodic_motion(0.5, 64, 1e-3, 0.0, 1)
-    got = criteria.orbit_criteria(params, "paper", NAMES_Q, q, np.full((64, 2), 1e5), np.full(2, 1e5), 0.5)
+    got = criteria.orbit_criteria(params, "paper", NAMES_Q, q, np.full((64, 2), 1e5), np.full(2, 1e5), 0.5,
+                                  readings=READINGS)
     assert result_from_dict(got.to_dict()) == got
     with pytest.raises(ValueError, match="carbody_z"):
-        criteria.orbit_criteria(params, "paper", ("x", "y"), q[:, :2], np.full((64, 2), 1e5), np.full(2, 1e5), 0.5)
+        criteria.orbit_criteria(params, "paper", ("x", "y"), q[:, :2], np.full((64, 2), 1e5), np.full(2, 1e5), 0.5,
+                                readings=READINGS)

@@ -35,6 +35,7 @@ import numpy as np
 import scipy.signal
 
 from comparison.dynamics.results import AnalysisResult
+from wagon.layout import Observables
 from wagon.model import Kinematics, Status
 from wagon.parameters import WagonParameters
 
@@ -599,16 +600,18 @@ def _wheel_rows(forces_n: np.ndarray, q0_n: np.ndarray) -> tuple[np.ndarray, np.
             np.array([r.fraction_out_of_contact for r in rows]))
 
 
-def _carbody(q: np.ndarray, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+def _carbody(q: np.ndarray, names: tuple[str, ...], readings: Observables) -> tuple[np.ndarray, np.ndarray]:
+    """The floor's bounce and pitch columns of ``q`` (the layout's :class:`wagon.layout.Observables`)."""
     try:
-        return q[:, names.index("carbody_z")], q[:, names.index("carbody_pitch")]
+        return q[:, names.index(readings.floor_bounce)], q[:, names.index(readings.floor_pitch)]
     except ValueError:
-        raise ValueError(f"state names: expected carbody_z and carbody_pitch among {names}") from None
+        raise ValueError(f"state names: expected {readings.floor_bounce} and {readings.floor_pitch} among "
+                         f"{names}") from None
 
 
 def orbit_criteria(
     params: WagonParameters, kinematics: Kinematics, dof_names: tuple[str, ...], q: np.ndarray,
-    forces_n: np.ndarray, q0_n: np.ndarray, duration_s: float,
+    forces_n: np.ndarray, q0_n: np.ndarray, duration_s: float, *, readings: Observables,
 ) -> RideCriteria:
     """The criteria of a periodic orbit from its own harmonics (no window, no transient).
 
@@ -628,7 +631,7 @@ def orbit_criteria(
     duration_s : float
         The period (times the orbit's period number) [s].
     """
-    z, theta = _carbody(np.asarray(q, dtype=float), dof_names)
+    z, theta = _carbody(np.asarray(q, dtype=float), dof_names, readings)
     wz, comfort = [], []
     for point in floor_points(params):
         f, c = periodic_harmonics(floor_displacement(z, theta, point.s_m, kinematics), duration_s)
@@ -645,7 +648,8 @@ def orbit_criteria(
 
 def record_criteria(
     params: WagonParameters, kinematics: Kinematics, dof_names: tuple[str, ...], q: np.ndarray, qdot: np.ndarray,
-    qddot: np.ndarray, forces_n: np.ndarray, q0_n: np.ndarray, fs_hz: float, transient_s: float,
+    qddot: np.ndarray, forces_n: np.ndarray, q0_n: np.ndarray, fs_hz: float, transient_s: float, *,
+    readings: Observables,
 ) -> RideCriteria:
     """The criteria of a record sampled at ``fs_hz``, already cut after a transient of ``transient_s``.
 
@@ -665,9 +669,9 @@ def record_criteria(
     transient_s : float
         The motion discarded before the record [s] (stated in the result).
     """
-    z_dd, th_dd = _carbody(np.asarray(qddot, dtype=float), dof_names)
-    _, th = _carbody(np.asarray(q, dtype=float), dof_names)
-    _, th_d = _carbody(np.asarray(qdot, dtype=float), dof_names)
+    z_dd, th_dd = _carbody(np.asarray(qddot, dtype=float), dof_names, readings)
+    _, th = _carbody(np.asarray(q, dtype=float), dof_names, readings)
+    _, th_d = _carbody(np.asarray(qdot, dtype=float), dof_names, readings)
     wz, comfort = [], []
     for point in floor_points(params):
         a = floor_acceleration(z_dd, th, th_d, th_dd, point.s_m, kinematics)

@@ -90,7 +90,7 @@ def orbit_profile(model: Model, orbit: OrbitResult, samples_per_period: int) -> 
     criteria = None
     if isinstance(model, WagonModel):
         criteria = orbit_criteria(model.params, model.kinematics, model.state_names[:n_dof], q, forces,
-                                  eq.contact_forces, duration)
+                                  eq.contact_forces, duration, readings=model.layout.observables)
     ptp = peak_to_peak(q)
     scaled = (q - eq.q) / np.where(ptp > 0.0, ptp, 1.0)
     extreme_q = q[int(np.argmax(np.linalg.norm(scaled, axis=1)))]

@@ -734,7 +734,8 @@ def run_ride(task: Task, seed: np.ndarray | None) -> TaskOutput:
     n = model.n_dof
     names = model.state_names[:n]
     criteria = record_criteria(model.params, model.kinematics, names, traj.q, traj.qdot, traj.accelerations,
-                               traj.contact_forces, eq.contact_forces, s.fs_hz, s.transient_s)
+                               traj.contact_forces, eq.contact_forces, s.fs_hz, s.transient_s,
+                               readings=model.layout.observables)
     spectrum = floor_spectrum(model, traj, eq.contact_forces, task.speed_m_s, s.fs_hz, s.segment_s, RIDE_PSD_MAX_HZ)
     return TaskOutput(RideResult(task.speed_m_s, kind, criteria, spectrum.f_hz, spectrum.psd, spectrum.n_segments,
                                  spectrum.expected, spectrum.check, Status.SUCCESS,

@@ -15,6 +15,7 @@ from comparison.pipeline.store import ResultStore
 from comparison.study.config import REF_PAPER
 from comparison.study.metrics import mle_for, ok_result, orbit_of, regime_for
 from comparison.study.plan import StudyPlan
+from wagon.layout import kind_layout
 from wagon.model import dof_names
 from wagon.units import MM_PER_M
 
@@ -59,7 +60,7 @@ def _amplitudes_mm(
     prof = point.profile.max_rel_static
     from comparison.pipeline.runners import bogie_coordinate
 
-    return (MM_PER_M * float(prof[names.index("carbody_z")]),
+    return (MM_PER_M * float(prof[names.index(kind_layout(model).observables.floor_bounce)]),
             MM_PER_M * float(prof[names.index(bogie_coordinate(model))]))
 
 
