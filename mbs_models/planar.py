@@ -57,6 +57,7 @@ from mbs_models.contact import (
     python_user_function,
     symbolic_user_function,
 )
+from mbs_models.copies import ExudynCopies
 from wagon.layout import PLANES, Layout, LayoutBody, Point
 from wagon.parameters import WagonParameters
 from wagon.track import CosineTrack, RandomTrack
@@ -123,7 +124,7 @@ class _CopyHandles:
     contacts: tuple[exu.ObjectIndex, ...]
 
 
-class PlanarSystem:
+class PlanarSystem(ExudynCopies):
     """An assembled Exudyn system holding ``n_copies`` independent wagons.
 
     Owns the ``SystemContainer``, the ``MainSystem`` and the symbolic
@@ -148,6 +149,8 @@ class PlanarSystem:
         check_planar(layout, track)
         self.layout = layout
         self.n_dof = layout.n_dof
+        # our coordinate over Exudyn's, for each DOF: -1 everywhere (module docstring)
+        self.coordinate_signs = np.full(self.n_dof, -1.0)
         self.SC = exu.SystemContainer()
         self.mbs = self.SC.AddSystem()
         self._keep_alive: list[object] = []
@@ -297,70 +300,6 @@ class PlanarSystem:
             hertz_coefficient=params.hertz_coefficient,
         )
 
-    def prime_track(self, t: float) -> None:
-        """Set the random track's profile segments for a solve starting at ``t`` [s] (no-op on the cosine).
-
-        The pre-step function sets them at every step; this covers whatever the solver evaluates before its
-        first step, and output evaluations (:meth:`set_time`).
-        """
-        if self._segments is not None:
-            self._segments.update(t)
-
-    @property
-    def n_copies(self) -> int:
-        return len(self._handles)
-
-    @property
-    def dof_index(self) -> np.ndarray:
-        """Global ODE2 indices of each copy's DOFs, shape (k, n_dof) (for Exudyn matrices)."""
-        return self._index.copy()
-
-    @property
-    def coordinate_signs(self) -> np.ndarray:
-        """Our coordinate over Exudyn's for each DOF, shape (n_dof,): -1 everywhere (module docstring)."""
-        return np.full(self.n_dof, -1.0)
-
-    # -- state get/set: the one place where our sign convention meets Exudyn's ----------
-    def set_state(self, ys: np.ndarray) -> None:
-        """Set initial and current state of every copy from ``ys`` (k, 2 n_dof), our convention."""
-        ys = np.asarray(ys, dtype=float).reshape(self.n_copies, 2 * self.n_dof)
-        q = np.zeros(self.n_ode2)
-        v = np.zeros(self.n_ode2)
-        # Every coordinate flips sign: z = -(y - y_ref), theta = -phi, z_w = -u (module docstring).
-        q[self._index] = -ys[:, : self.n_dof]
-        v[self._index] = -ys[:, self.n_dof :]
-        for config in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
-            self.mbs.systemData.SetODE2Coordinates(q, configuration=config)
-            self.mbs.systemData.SetODE2Coordinates_t(v, configuration=config)
-
-    def carry_over(self) -> np.ndarray:
-        """Make the current state the initial state of the next solve and return it, (k, 2 n_dof).
-
-        Exudyn's solvers start from the initial configuration. This is
-        ``set_state(get_state())`` with one read of Exudyn's vectors instead of
-        two and no second sign flip (about 10 us less per chunk of ``simulate``).
-        """
-        data = self.mbs.systemData
-        q = data.GetODE2Coordinates()
-        v = data.GetODE2Coordinates_t()
-        data.SetODE2Coordinates(q, configuration=exu.ConfigurationType.Initial)
-        data.SetODE2Coordinates_t(v, configuration=exu.ConfigurationType.Initial)
-        return self._ours(np.asarray(q), np.asarray(v))
-
-    def get_state(self) -> np.ndarray:
-        """Current state of every copy, shape (k, 2 n_dof), our convention."""
-        return self._ours(
-            np.asarray(self.mbs.systemData.GetODE2Coordinates()), np.asarray(self.mbs.systemData.GetODE2Coordinates_t())
-        )
-
-    def _ours(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Exudyn's ODE2 coordinates and velocities (n_ode2,) as our states (k, 2 n_dof)."""
-        return np.concatenate([-q[self._index], -v[self._index]], axis=1)
-
-    def accelerations_ours(self, a: np.ndarray) -> np.ndarray:
-        """Exudyn's ODE2 accelerations (n_ode2,) as ours, shape (k, n_dof) [m/s^2, rad/s^2] (signs as ``_ours``)."""
-        return -np.asarray(a)[self._index]
-
     def contact_forces(self) -> np.ndarray:
         """Wheel-rail forces [N] of the current state as Exudyn computes them, shape (k, n_wheels).
 
@@ -371,8 +310,3 @@ class PlanarSystem:
             for i, co in enumerate(h.contacts):
                 out[j, i] = -float(self.mbs.GetObjectOutput(co, exu.OutputVariableType.Force))
         return out
-
-    def set_time(self, t: float) -> None:
-        """Set the system time (user functions read it) for output evaluations."""
-        self.mbs.systemData.SetTime(t, configurationType=exu.ConfigurationType.Current)
-        self.prime_track(t)

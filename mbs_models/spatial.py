@@ -72,6 +72,7 @@ from mbs_models.contact import (
     vertical_python_user_function,
     vertical_symbolic_user_function,
 )
+from mbs_models.copies import ExudynCopies
 from mbs_models.planar import LinearContact, reference_heights_m
 from mbs_models.solver import silent_settings
 from wagon.layout import Layout, LayoutBody, Point
@@ -206,7 +207,7 @@ class _CopyHandles:
     contacts: tuple[exu.ObjectIndex, ...]
 
 
-class SpatialSystem:
+class SpatialSystem(ExudynCopies):
     """An assembled Exudyn system holding ``n_copies`` independent 3D wagons (interface of ``PlanarSystem``).
 
     Owns the ``SystemContainer``, the ``MainSystem`` and the symbolic functions' expression trees (which
@@ -361,61 +362,6 @@ class SpatialSystem:
             hertz_scale=self.layout.contacts[i].hertz_scale,
         )
 
-    def prime_track(self, t: float) -> None:
-        """Set the random track's profile segments for a solve starting at ``t`` [s] (no-op on the cosine).
-
-        As :meth:`mbs_models.planar.PlanarSystem.prime_track`: the pre-step function sets them at every step;
-        this covers what the solver evaluates before its first step, and output evaluations (:meth:`set_time`).
-        """
-        if self._segments is not None:
-            self._segments.update(t)
-
-    @property
-    def n_copies(self) -> int:
-        return len(self._handles)
-
-    @property
-    def dof_index(self) -> np.ndarray:
-        """Global ODE2 indices of each copy's DOFs, shape (k, n_dof) (for Exudyn matrices)."""
-        return self._index.copy()
-
-    # -- state get/set: the one place where our sign convention meets Exudyn's ----------
-    def set_state(self, ys: np.ndarray) -> None:
-        """Set initial and current state of every copy from ``ys`` (k, 2 n_dof), our convention."""
-        ys = np.asarray(ys, dtype=float).reshape(self.n_copies, 2 * self.n_dof)
-        q = np.zeros(self.n_ode2)
-        v = np.zeros(self.n_ode2)
-        s = self.coordinate_signs
-        q[self._index] = s * ys[:, : self.n_dof]
-        v[self._index] = s * ys[:, self.n_dof :]
-        for config in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
-            self.mbs.systemData.SetODE2Coordinates(q, configuration=config)
-            self.mbs.systemData.SetODE2Coordinates_t(v, configuration=config)
-
-    def carry_over(self) -> np.ndarray:
-        """Make the current state the initial state of the next solve and return it, (k, 2 n_dof)."""
-        data = self.mbs.systemData
-        q = data.GetODE2Coordinates()
-        v = data.GetODE2Coordinates_t()
-        data.SetODE2Coordinates(q, configuration=exu.ConfigurationType.Initial)
-        data.SetODE2Coordinates_t(v, configuration=exu.ConfigurationType.Initial)
-        return self._ours(np.asarray(q), np.asarray(v))
-
-    def get_state(self) -> np.ndarray:
-        """Current state of every copy, shape (k, 2 n_dof), our convention."""
-        return self._ours(
-            np.asarray(self.mbs.systemData.GetODE2Coordinates()), np.asarray(self.mbs.systemData.GetODE2Coordinates_t())
-        )
-
-    def _ours(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Exudyn's ODE2 coordinates and velocities (n_ode2,) as our states (k, 2 n_dof)."""
-        s = self.coordinate_signs
-        return np.concatenate([s * q[self._index], s * v[self._index]], axis=1)
-
-    def accelerations_ours(self, a: np.ndarray) -> np.ndarray:
-        """Exudyn's ODE2 accelerations (n_ode2,) as ours, shape (k, n_dof) [m/s^2, rad/s^2] (signs as ``_ours``)."""
-        return self.coordinate_signs * np.asarray(a)[self._index]
-
     def contact_forces(self) -> np.ndarray:
         """Wheel-rail forces [N] of the current state as Exudyn computes them, shape (k, n_wheels).
 
@@ -464,8 +410,3 @@ class SpatialSystem:
         solver.ComputeMassMatrix(self.mbs)
         mass = np.asarray(solver.GetSystemMassMatrix())[np.ix_(idx, idx)] * np.outer(signs, signs)
         return mass, -jac[:, :n], -jac[:, n:]
-
-    def set_time(self, t: float) -> None:
-        """Set the system time (user functions read it) for output evaluations."""
-        self.mbs.systemData.SetTime(t, configurationType=exu.ConfigurationType.Current)
-        self.prime_track(t)
