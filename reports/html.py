@@ -581,7 +581,8 @@ def _provenance_section(plan: StudyPlan, store: ResultStore, study_wall_s: float
     # the study as variants x roles: what each variant runs, where, and with which settings
     grows = []
     for runs in c.variants:
-        for group, role_runs in ((f"{g} cases", runs.roles(g)) for g in CASE_GROUPS):
+        for group, role_runs in ((f"{g} cases" if g in CASE_GROUPS else f"{g} model", runs.roles(g))
+                                 for g in runs.selectors):
             for r in role_runs:
                 grows.append(td(runs.variant.label) + td(group) + td(r.role)
                              + td(", ".join(f"{v:g}" for v in sorted(r.speeds_kmh)) or "none")

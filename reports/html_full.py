@@ -120,7 +120,7 @@ def _shape_panels(plan: StudyPlan, store: ResultStore) -> list[Panel]:
 def full_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_figure: Callable[..., str],
               num: Callable[..., str], td: Callable[..., str], table: Callable[..., str]) -> str:
     c = plan.config
-    if not c.full_cases:
+    if not c.cases_of_kind(FULL_KIND):
         return "<p>The full 3D model is not part of this study.</p>"
     body = ("<p>The half model's wagon with a left and a right side (docs/model.md §2.5): car body and two bogies in "
             "bounce, pitch and roll, four wheelsets in bounce and roll, eight Hertz contacts, left and right rails. "
@@ -135,7 +135,7 @@ def full_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add_fi
                  + table(["case", "comparison", "analysis", "metric", "speed [km/h]", "value", "tolerance", "verdict",
                           "detail"], rows, attrs=' id="full-reduction"'))
     panels = []
-    for case in c.full_only_cases:
+    for case in c.only_kind_cases(FULL_KIND):
         variants = c.variants_of(case, FULL_KIND)
         with_orbits = [v for v in variants if plan.select(case=case, model=FULL_KIND, variant=v, role="orbit")]
         panels += [

@@ -51,7 +51,7 @@ def test_default_report_covers_every_case_model_engine():
     assert [x.name for x in c.cases][:3] == ["paper", "empty-wagon", "empty-wagon-large-irregularity"]
     # the random-track cases (issue 11) and the full model's unequal-rail cases (issue 10) follow
     assert set(c.random_cases) == {"paper-fra-5", "empty-wagon-fra-5"}
-    assert set(c.full_only_cases) == {"paper-antiphase-rails", "paper-right-rail-flat"}
+    assert set(c.only_kind_cases("full")) == {"paper-antiphase-rails", "paper-right-rail-flat"}
     assert c.models == ("quarter", "half")
     assert c.models_of("paper") == ("quarter", "half", "full")
     # Exudyn runs every case, the empty wagon included (issue 15)
@@ -171,3 +171,26 @@ def test_noise_floor_rides_are_the_baselines_at_every_speed_an_engine_under_test
 def test_the_quick_and_test_studies_leave_out_exudyns_200_s_full_wagon_orbit(make):
     assert not plan_study(make()).select(model="full", variant=EXUDYN, role="orbit")
     assert plan_study(default_config()).select(model="full", variant=EXUDYN, role="orbit")
+
+
+def test_a_model_kind_with_roles_of_its_own_is_an_axis_of_the_study():
+    """The full wagon is a kind with its own roles in the cases that list it, not a group of cases."""
+    from comparison.study.config import CASE_GROUPS, KindCases, KindRuns
+
+    c = tiny_config()
+    assert "full" not in CASE_GROUPS
+    assert c.models_of("paper") == ("quarter", "full") and c.models_of("paper-antiphase-rails") == ("full",)
+    assert c.group_of("paper", "full") == "full" and c.group_of("paper", "quarter") == "linear"
+    plan = plan_study(c)
+    full = {(p.variant.label, p.role) for p in plan.items if p.model == "full"}
+    # the full model's own roles, not the linear cases' (no brute force, no Lyapunov exponent)
+    assert {r for _, r in full} <= {"static", "orbit", "signals", "orbit_fd"} and ("reference/exact", "orbit") in full
+    with pytest.raises(ValueError, match=r"kind_cases\[full\]: only .* must be among its cases"):
+        KindCases("full", ("paper",), ("paper-antiphase-rails",))
+    with pytest.raises(ValueError, match="kind: expected one of"):
+        KindRuns("third", ())
+    with pytest.raises(ValueError, match=r"kind_cases\[full\]: .* are not all among the cases"):
+        dataclasses.replace(c, kind_cases=(KindCases("full", ("nowhere",)),))
+    with pytest.raises(ValueError, match="a model kind is listed twice"):
+        runs = c.runs_of(REF_EXACT)
+        dataclasses.replace(runs, kinds=(*runs.kinds, *runs.kinds))

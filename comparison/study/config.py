@@ -158,10 +158,10 @@ ROLES = (
 )
 
 #: The groups of cases, each with its own roles per variant.
-CASE_GROUPS = ("linear", "nonlinear", "random", "full")
-CaseGroup = Literal["linear", "nonlinear", "random", "full"]
+CASE_GROUPS = ("linear", "nonlinear", "random")
+CaseGroup = Literal["linear", "nonlinear", "random"]
 
-#: The model kind of the full 3D wagon: its tasks run the variants' ``full`` roles, whatever the case's group.
+#: The model kind of the full 3D wagon: a kind with roles of its own (:class:`KindRuns`), whatever the case's group.
 FULL_KIND = "full"
 
 #: Roles of a nonlinear case (contact loss, possible chaos): no paper figure set, no settling runs.
@@ -235,6 +235,40 @@ class RoleRun:
 
 
 @dataclass(frozen=True)
+class KindRuns:
+    """The roles a variant runs on a model kind that has roles of its own, whatever the case's group.
+
+    The model kind is an axis of the study: a kind listed in :attr:`StudyConfig.kind_cases` (the full 3D wagon;
+    the lateral kinds to come) runs these roles in the cases that list it, where the planar kinds run the roles
+    of the case's group.
+    """
+
+    kind: str
+    roles: tuple[RoleRun, ...]
+
+    def __post_init__(self) -> None:
+        if self.kind not in MODEL_KINDS:
+            raise ValueError(f"kind: expected one of {MODEL_KINDS}, got {self.kind!r}")
+        object.__setattr__(self, "roles", tuple(self.roles))
+
+
+@dataclass(frozen=True)
+class KindCases:
+    """The cases that run a model kind with its own roles: ``cases`` run it beside the study's models, ``only``
+    (a subset) run it alone (e.g. the unequal-rail presets, which the planar kinds refuse)."""
+
+    kind: str
+    cases: tuple[str, ...]
+    only: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.kind not in MODEL_KINDS:
+            raise ValueError(f"kind_cases: kind expected one of {MODEL_KINDS}, got {self.kind!r}")
+        if not set(self.only) <= set(self.cases):
+            raise ValueError(f"kind_cases[{self.kind}]: only {self.only!r} must be among its cases {self.cases!r}")
+
+
+@dataclass(frozen=True)
 class VariantRuns:
     """What one variant (engine and kinematics) computes: its integrator and its roles.
 
@@ -243,10 +277,12 @@ class VariantRuns:
     variant : Variant
     solver : SolverSettings
         Its integrator, recorded in every task's key.
-    linear, nonlinear, random, full : tuple of RoleRun
-        The roles on the study's linear (the paper's) cases, on its nonlinear cases, on its random-track cases
-        and of the full 3D model (:data:`FULL_KIND`) in the cases it runs (:attr:`StudyConfig.full_cases`); no
-        roles of a group means the variant does not run the cases of that group.
+    linear, nonlinear, random : tuple of RoleRun
+        The roles on the study's linear (the paper's) cases, on its nonlinear cases and on its random-track cases;
+        no roles of a group means the variant does not run the cases of that group.
+    kinds : tuple of KindRuns
+        The roles on each model kind with roles of its own (the full 3D model, :data:`FULL_KIND`), in the cases
+        that run it (:attr:`StudyConfig.kind_cases`).
     cases : tuple of str or None
         The cases it runs (None: all).
     nonlinear_models : tuple of str or None
@@ -258,7 +294,7 @@ class VariantRuns:
     linear: tuple[RoleRun, ...]
     nonlinear: tuple[RoleRun, ...] = ()
     random: tuple[RoleRun, ...] = ()
-    full: tuple[RoleRun, ...] = ()
+    kinds: tuple[KindRuns, ...] = ()
     cases: tuple[str, ...] | None = None
     nonlinear_models: tuple[str, ...] | None = None
 
@@ -274,7 +310,10 @@ class VariantRuns:
                 f"{field}: engine {v.engine!r} supports kinematics {spec.kinematics}, got {v.kinematics!r}")
         if self.solver.method not in spec.methods:
             raise ValueError(f"{field}.solver: engine {v.engine!r} offers {spec.methods}, got {self.solver.method!r}")
-        for group in CASE_GROUPS:
+        kinds = [k.kind for k in self.kinds]
+        if len(set(kinds)) != len(kinds):
+            raise ValueError(f"{field}.kinds: a model kind is listed twice in {kinds}")
+        for group in self.selectors:
             runs = self.roles(group)
             roles = [r.role for r in runs]
             if len(set(roles)) != len(roles):
@@ -295,17 +334,30 @@ class VariantRuns:
                     raise ValueError(f"{field}.{group}.signals_orbit: its speeds must be orbit speeds (each starts on "
                                      "the orbit of its speed)")
 
-    def roles(self, group: CaseGroup) -> tuple[RoleRun, ...]:
-        """The roles on the cases of ``group``."""
-        return {"linear": self.linear, "nonlinear": self.nonlinear, "random": self.random, "full": self.full}[group]
+    @property
+    def selectors(self) -> tuple[str, ...]:
+        """What its role sets are chosen by: the case groups, then the model kinds with roles of their own."""
+        return (*CASE_GROUPS, *(k.kind for k in self.kinds))
 
-    def run(self, role: str, group: CaseGroup) -> RoleRun | None:
+    @property
+    def all_runs(self) -> tuple[RoleRun, ...]:
+        return tuple(r for group in self.selectors for r in self.roles(group))
+
+    def roles(self, group: str) -> tuple[RoleRun, ...]:
+        """The roles on the cases of ``group`` (a :data:`CASE_GROUPS` entry), or on the model kind ``group`` where
+        it has roles of its own (none where this variant lists none for it)."""
+        by_group = {"linear": self.linear, "nonlinear": self.nonlinear, "random": self.random}
+        if group in by_group:
+            return by_group[group]
+        return next((k.roles for k in self.kinds if k.kind == group), ())
+
+    def run(self, role: str, group: str) -> RoleRun | None:
         for r in self.roles(group):
             if r.role == role:
                 return r
         return None
 
-    def speeds(self, role: str, group: CaseGroup) -> tuple[float, ...]:
+    def speeds(self, role: str, group: str) -> tuple[float, ...]:
         r = self.run(role, group)
         return () if r is None else r.speeds_kmh
 
@@ -340,9 +392,9 @@ class StudyConfig:
         wagon, not about the paper's kinematics: reference/paper has none).
     nonlinear_models : tuple of str or None
         Models of the nonlinear cases (None: all of ``models``).
-    full_cases : tuple of str
-        Cases that also run the full 3D model (:data:`FULL_KIND`) with its own roles; ``full_only_cases`` run it
-        alone (the unequal-rail presets, which the planar models refuse).
+    kind_cases : tuple of KindCases
+        The model kinds with roles of their own (the full 3D model, :data:`FULL_KIND`) and the cases that run them
+        (:class:`KindCases`).
     random_cases : tuple of str
         Cases on random track (``track.kind = "random"``): they run their variants' ``random`` roles
         (no period: no shooting, Floquet or stroboscopic sampling).
@@ -361,8 +413,7 @@ class StudyConfig:
     nonlinear_cases: tuple[str, ...] = ()
     nonlinear_models: tuple[str, ...] | None = None
     random_cases: tuple[str, ...] = ()
-    full_cases: tuple[str, ...] = ()
-    full_only_cases: tuple[str, ...] = ()
+    kind_cases: tuple[KindCases, ...] = ()
     regime_maps: tuple[RegimeMapSpec, ...] = ()
 
     def __post_init__(self) -> None:
@@ -382,7 +433,7 @@ class StudyConfig:
             field = f"variants[{r.variant.label}]"
             if r.cases is not None and not set(r.cases) <= set(names):
                 raise ValueError(f"{field}.cases: {r.cases!r} are not all among the cases {names}")
-            for run in (*r.linear, *r.nonlinear, *r.random, *r.full):
+            for run in r.all_runs:
                 if run.role == "bf_short" and run.settings.mode != "fixed":
                     raise ValueError(f"{field}: bf_short must be mode 'fixed'")
                 if run.role == "bf_settled" and run.settings.mode != "settled":
@@ -391,7 +442,7 @@ class StudyConfig:
                     raise ValueError(f"{field}: lyap_tangent must use method 'tangent'")
                 if run.role == "lyap_benettin" and run.settings.method != "benettin":
                     raise ValueError(f"{field}: lyap_benettin must use method 'benettin'")
-            for group in CASE_GROUPS:
+            for group in r.selectors:
                 orbit = r.run("orbit", group)
                 fd = self.needs_fd_baseline(r.variant)
                 if orbit is not None and fd and orbit.settings.monodromy != self.orbit_fd.monodromy:
@@ -409,9 +460,13 @@ class StudyConfig:
         for name in self.random_cases:
             if self.case(name).params.track.kind != "random":
                 raise ValueError(f"random_cases: case {name!r} is not on random track (track.kind)")
-        if not set(self.full_only_cases) <= set(self.full_cases) or not set(self.full_cases) <= set(names):
-            raise ValueError(f"full_cases: {self.full_cases!r} must be cases of the study and hold the full_only_cases "
-                             f"{self.full_only_cases!r}")
+        kinds = [k.kind for k in self.kind_cases]
+        if len(set(kinds)) != len(kinds) or set(kinds) & set(self.models):
+            raise ValueError(f"kind_cases: expected each kind once and none of the study's models {self.models}, got "
+                             f"{kinds}")
+        for k in self.kind_cases:
+            if not set(k.cases) <= set(names):
+                raise ValueError(f"kind_cases[{k.kind}]: {k.cases!r} are not all among the cases {names}")
         if not set(self.nonlinear_cases) <= set(names):
             raise ValueError(f"nonlinear_cases: {self.nonlinear_cases!r} are not all among the cases {names}")
         if self.nonlinear_models is not None and not set(self.nonlinear_models) <= set(self.models):
@@ -443,19 +498,28 @@ class StudyConfig:
     def is_random(self, case: str) -> bool:
         return case in self.random_cases
 
-    def group_of(self, case: str, model: str | None = None) -> CaseGroup:
-        """Which roles a case (and model) runs: the variants' ``full`` ones for the full 3D model, else their
-        ``random``, ``nonlinear`` or ``linear`` ones by the case."""
-        if model == FULL_KIND:
-            return "full"
+    def group_of(self, case: str, model: str | None = None) -> str:
+        """Which roles a case (and model) runs: a model kind with roles of its own (:attr:`kind_cases`) runs its
+        own (the selector is the kind), every other its ``random``, ``nonlinear`` or ``linear`` ones by the case."""
+        if model is not None and any(k.kind == model for k in self.kind_cases):
+            return model
         return "random" if self.is_random(case) else "nonlinear" if self.is_nonlinear(case) else "linear"
 
+    def cases_of_kind(self, kind: str) -> tuple[str, ...]:
+        """The cases that run ``kind`` with its own roles (none for a kind without)."""
+        return next((k.cases for k in self.kind_cases if k.kind == kind), ())
+
+    def only_kind_cases(self, kind: str) -> tuple[str, ...]:
+        """The cases that run ``kind`` alone."""
+        return next((k.only for k in self.kind_cases if k.kind == kind), ())
+
     def models_of(self, case: str) -> tuple[str, ...]:
-        if case in self.full_only_cases:
-            return (FULL_KIND,)
+        only = tuple(k.kind for k in self.kind_cases if case in k.only)
+        if only:
+            return only
         planar = self.nonlinear_models if self.is_nonlinear(case) and self.nonlinear_models is not None \
             else self.models
-        return (*planar, FULL_KIND) if case in self.full_cases else planar
+        return (*planar, *(k.kind for k in self.kind_cases if case in k.cases))
 
     def variants_of(self, case: str, model: str | None = None) -> tuple[Variant, ...]:
         """The variants a case (and model) runs, in the study's order."""
@@ -549,6 +613,29 @@ class StudyConfig:
 
 
 @dataclass(frozen=True)
+class KindSizing:
+    """How large the study of a model kind with roles of its own is (:class:`KindRuns`), speeds [km/h].
+
+    Attributes
+    ----------
+    kind : str
+    orbit_speeds_kmh, run_speeds_kmh : tuple of float
+        The baseline kinematics' orbits (shot with the exact tangent) and records (``run``).
+    tested_run_speeds_kmh, tested_orbit_speeds_kmh : tuple of float
+        The records and orbits of each engine under test.
+    run : SignalsSettings
+        The record (from static equilibrium, no transient).
+    """
+
+    kind: str
+    orbit_speeds_kmh: tuple[float, ...] = ()
+    run_speeds_kmh: tuple[float, ...] = ()
+    tested_run_speeds_kmh: tuple[float, ...] = ()
+    tested_orbit_speeds_kmh: tuple[float, ...] = ()
+    run: SignalsSettings = SignalsSettings(transient_periods=0, n_periods=51, samples_per_period=32)
+
+
+@dataclass(frozen=True)
 class Sizing:
     """How large a study is, for :func:`build_config`: speeds [km/h] per role for the baseline engine
     and for the (dearer) engines under test, and each role's settings.
@@ -586,11 +673,7 @@ class Sizing:
     ride_speeds_kmh: tuple[float, ...] = ()
     tested_ride_speeds_kmh: tuple[float, ...] = ()
     ride: RideSettings = RideSettings()
-    full_orbit_speeds_kmh: tuple[float, ...] = ()
-    full_run_speeds_kmh: tuple[float, ...] = ()
-    tested_full_run_speeds_kmh: tuple[float, ...] = ()
-    tested_full_orbit_speeds_kmh: tuple[float, ...] = ()
-    full_run: SignalsSettings = SignalsSettings(transient_periods=0, n_periods=51, samples_per_period=32)
+    kinds: tuple[KindSizing, ...] = ()
 
 
 def _union(*speeds: tuple[float, ...]) -> tuple[float, ...]:
@@ -600,7 +683,7 @@ def _union(*speeds: tuple[float, ...]) -> tuple[float, ...]:
 def build_config(
     name: str, cases: tuple[Case, ...], models: tuple[str, ...], size: Sizing, *,
     nonlinear_cases: tuple[str, ...] = (), nonlinear_models: tuple[str, ...] | None = None,
-    random_cases: tuple[str, ...] = (), full_cases: tuple[str, ...] = (), full_only_cases: tuple[str, ...] = (),
+    random_cases: tuple[str, ...] = (), kind_cases: tuple[KindCases, ...] = (),
     regime_maps: tuple[RegimeMapSpec, ...] = (),
 ) -> StudyConfig:
     """The study's variants x roles from a :class:`Sizing`.
@@ -646,9 +729,9 @@ def build_config(
             RoleRun("orbit", nl_grid, s.orbit_baseline),
         )
         random = () if v == REF_PAPER else (static, RoleRun("ride", s.ride_speeds_kmh, s.ride))
-        full = (static, RoleRun("orbit", s.full_orbit_speeds_kmh, s.orbit_baseline),
-                RoleRun("signals", s.full_run_speeds_kmh, s.full_run))
-        return VariantRuns(v, study_solver(v.engine), tuple(linear), nonlinear, random, full)
+        kinds = tuple(KindRuns(k.kind, (static, RoleRun("orbit", k.orbit_speeds_kmh, s.orbit_baseline),
+                                        RoleRun("signals", k.run_speeds_kmh, k.run))) for k in s.kinds)
+        return VariantRuns(v, study_solver(v.engine), tuple(linear), nonlinear, random, kinds)
 
     def tested(v: Variant) -> VariantRuns:
         exact_tangent = engine_spec(v.engine).has_exact_tangent
@@ -667,16 +750,16 @@ def build_config(
             RoleRun("orbit", s.nonlinear_tested_speeds_kmh, orbit),
         )
         random = (static, RoleRun("ride", s.tested_ride_speeds_kmh, s.ride)) if s.tested_ride_speeds_kmh else ()
-        full = (static, RoleRun("signals", s.tested_full_run_speeds_kmh, s.full_run),
-                RoleRun("orbit", s.tested_full_orbit_speeds_kmh, orbit))
-        return VariantRuns(v, study_solver(v.engine), linear, nonlinear, random, full, cases=s.tested_cases,
+        kinds = tuple(KindRuns(k.kind, (static, RoleRun("signals", k.tested_run_speeds_kmh, k.run),
+                                        RoleRun("orbit", k.tested_orbit_speeds_kmh, orbit))) for k in s.kinds)
+        return VariantRuns(v, study_solver(v.engine), linear, nonlinear, random, kinds, cases=s.tested_cases,
                            nonlinear_models=s.nonlinear_tested_models)
 
     return StudyConfig(
         name=name, cases=cases, models=models,
         variants=(reference(REF_PAPER), reference(REF_EXACT), *(tested(v) for v in tested_variants())),
         orbit_fd=s.orbit_fd, nonlinear_cases=nonlinear_cases, nonlinear_models=nonlinear_models,
-        random_cases=random_cases, full_cases=full_cases, full_only_cases=full_only_cases, regime_maps=regime_maps,
+        random_cases=random_cases, kind_cases=kind_cases, regime_maps=regime_maps,
     )
 
 
@@ -759,13 +842,16 @@ DEFAULT_SIZING = Sizing(
     ride_speeds_kmh=(60.0, 70.0, 100.0, 120.0, 160.0),
     tested_ride_speeds_kmh=(70.0, 100.0, 120.0),
     ride=RideSettings(duration_s=65.0, transient_s=5.0),
-    # the full 3D wagon: orbits of the reference over the paper's focus, one 20 s record (51 periods at 100 km/h)
-    full_orbit_speeds_kmh=(60.0, 80.0, 100.0, 120.0, 140.0, 160.0),
-    full_run_speeds_kmh=(100.0,),
-    tested_full_run_speeds_kmh=(100.0,),
-    # an engine under test shoots the full wagon's orbit at one speed: Exudyn's FD shooting of 17 DOF over
-    # 69 copies takes about 200 s there (benchmarks workload 8), the reference's 0.4 s
-    tested_full_orbit_speeds_kmh=(100.0,),
+    # the full 3D wagon: orbits of the reference over the paper's focus, one 20 s record (51 periods at 100 km/h);
+    kinds=(KindSizing(
+        FULL_KIND,
+        orbit_speeds_kmh=(60.0, 80.0, 100.0, 120.0, 140.0, 160.0),
+        run_speeds_kmh=(100.0,),
+        tested_run_speeds_kmh=(100.0,),
+        # an engine under test shoots the full wagon's orbit at one speed: Exudyn's FD shooting of 17 DOF over
+        # 69 copies takes minutes there (benchmarks workload 8; the study's stored wall_s), the reference's 0.4 s
+        tested_orbit_speeds_kmh=(100.0,),
+    ),),
 )
 
 
@@ -779,8 +865,8 @@ def default_config() -> StudyConfig:
     """
     return build_config(
         "default", tuple(Case(p, load_preset(p)) for p in REPORT_PRESETS), ("quarter", "half"), DEFAULT_SIZING,
-        nonlinear_cases=NONLINEAR_PRESETS, random_cases=RANDOM_PRESETS, full_cases=FULL_PRESETS,
-        full_only_cases=FULL_ONLY_PRESETS, regime_maps=DEFAULT_REGIME_MAPS,
+        nonlinear_cases=NONLINEAR_PRESETS, random_cases=RANDOM_PRESETS,
+        kind_cases=(KindCases(FULL_KIND, FULL_PRESETS, FULL_ONLY_PRESETS),), regime_maps=DEFAULT_REGIME_MAPS,
     )
 
 
@@ -815,11 +901,8 @@ QUICK_SIZING = dataclasses.replace(
     ride_speeds_kmh=(100.0,),
     tested_ride_speeds_kmh=(100.0,),
     ride=RideSettings(duration_s=35.0, transient_s=5.0),
-    full_orbit_speeds_kmh=(100.0,),
-    full_run_speeds_kmh=(100.0,),
-    tested_full_run_speeds_kmh=(),
-    # Exudyn's full-wagon orbit alone takes ~200 s: the default report's, not the quick one's (nor the tests')
-    tested_full_orbit_speeds_kmh=(),
+    # Exudyn's full-wagon orbit alone takes minutes: the default report's, not the quick one's (nor the tests')
+    kinds=(KindSizing(FULL_KIND, orbit_speeds_kmh=(100.0,), run_speeds_kmh=(100.0,)),),
 )
 
 
@@ -831,8 +914,8 @@ def quick_config() -> StudyConfig:
     return build_config(
         "quick", tuple(Case(p, load_preset(p)) for p in QUICK_PRESETS), ("quarter", "half"),
         QUICK_SIZING, nonlinear_cases=("empty-wagon-large-irregularity",), nonlinear_models=("quarter",),
-        random_cases=("paper-fra-5",), full_cases=("paper", "paper-antiphase-rails"),
-        full_only_cases=("paper-antiphase-rails",),
+        random_cases=("paper-fra-5",),
+        kind_cases=(KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("paper-antiphase-rails",)),),
         # the quick study has no empty-wagon case: the depth map varies the 30 mm case's depth
         regime_maps=(RegimeMapSpec("depth", "empty-wagon-large-irregularity", "quarter", (60.0, 110.0, 160.0),
                                    VaryAxis.linspace("track.irregularity_depth_m", 0.005, 0.04, 2)),),
@@ -862,9 +945,7 @@ TINY_SIZING = dataclasses.replace(
     ride_speeds_kmh=(100.0,),
     tested_ride_speeds_kmh=(),
     ride=RideSettings(duration_s=25.0, transient_s=5.0),
-    full_orbit_speeds_kmh=(100.0,),
-    full_run_speeds_kmh=(),
-    tested_full_run_speeds_kmh=(),
+    kinds=(KindSizing(FULL_KIND, orbit_speeds_kmh=(100.0,)),),
 )
 
 
@@ -873,8 +954,8 @@ def tiny_config() -> StudyConfig:
     return build_config(
         "tiny", tuple(Case(p, load_preset(p)) for p in QUICK_PRESETS), ("quarter",),
         TINY_SIZING, nonlinear_cases=("empty-wagon-large-irregularity",), nonlinear_models=("quarter",),
-        random_cases=("paper-fra-5",), full_cases=("paper", "paper-antiphase-rails"),
-        full_only_cases=("paper-antiphase-rails",),
+        random_cases=("paper-fra-5",),
+        kind_cases=(KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("paper-antiphase-rails",)),),
         regime_maps=(RegimeMapSpec("depth", "empty-wagon-large-irregularity", "quarter", (100.0,),
                                    VaryAxis.linspace("track.irregularity_depth_m", 0.01, 0.03, 2)),),
     )

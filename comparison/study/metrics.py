@@ -298,7 +298,8 @@ def compute_metrics(plan: StudyPlan, store: ResultStore) -> list[Metric]:
             if plan.select(case=case.name, model=model, variant=REF_EXACT, role="orbit_fd"):
                 out += _fd_method_metrics(plan, store, case.name, model)
             out += _prediction_metrics(plan, store, case.name, model)
-        if case.name in c.full_cases and case.name not in c.full_only_cases:
+        if REDUCED_KIND in c.models_of(case.name) and any(
+                case.name in c.cases_of_kind(k) for k in REDUCIBLE_KINDS):
             out += _reduction_metrics(plan, store, case.name)
     return out
 
@@ -662,6 +663,8 @@ def _ride_criteria_vs_floor(case: str, model: str, comparison: str, test: Varian
 
 #: The planar model the full 3D wagon reduces to on identical rails.
 REDUCED_KIND = "half"
+#: The model kinds that reduce to it (their reduction metrics, :func:`_reduction_metrics`).
+REDUCIBLE_KINDS = ("full",)
 
 
 def _reduction_metrics(plan: StudyPlan, store: ResultStore, case: str) -> list[Metric]:
