@@ -33,6 +33,7 @@ import numpy as np
 from comparison.dynamics.lyapunov import mle_from_orbit
 from comparison.dynamics.orbits import FD_REL_STEP
 from comparison.dynamics.results import LyapunovResult
+from comparison.pipeline.analyses import FAMILY_SECTIONS, METRIC_FAMILIES
 from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES, EngineTolerances, engine_spec
 from comparison.pipeline.runners import (
     BruteForcePoint,
@@ -47,7 +48,6 @@ from comparison.pipeline.tasks import code_version
 from comparison.study.claims import AMPLITUDE_REL_TOL, PAPER_AMPLITUDES_MM, Claim, _regime_text, paper_claims
 from comparison.study.config import CASE_GROUPS, REF_EXACT, REF_PAPER, Variant, comparison_kind
 from comparison.study.metrics import (
-    ANALYSES,
     EXCEEDS,
     METHOD_TOL,
     MLE_FLOOR_PER_S,
@@ -367,7 +367,7 @@ def _not_planned(config, case: str, analysis: str) -> str:
 #: Rows of the worst metrics shown above a folded full table.
 WORST_ROWS = 12
 #: Where a finding's analysis is shown in full (the metrics section for the rest).
-ANALYSIS_SECTIONS = {"statistics": "nonlinear", "psd": "ride", "criteria": "ride", "reduction": "full"}
+ANALYSIS_SECTIONS = FAMILY_SECTIONS
 
 
 def _ratio(m: Metric) -> float:
@@ -443,14 +443,14 @@ def _verdict_section(metrics: list[Metric], config) -> str:
     for case, model, comp in groups:
         if comp == VOTE_ROW:
             r = td(case) + td(model) + td("vote: which implementation departs (the others agree)")
-            for a in ANALYSES:
+            for a in METRIC_FAMILIES:
                 v = votes.get((case, model, a))
                 r += (td("-", "na") if v is None else
                       f'<td class="vote" data-vote="{esc(v.vote)}" title="{esc(v.detail)}">{esc(v.vote)}</td>')
             rows.append(r)
             continue
         r = td(case) + td(model) + td(comparison_label(comp))
-        for a in ANALYSES:
+        for a in METRIC_FAMILIES:
             c = by.get((case, model, comp, a))
             if c is None:
                 # no metric at all: the study plans no task of this analysis for this case and comparison (a task
@@ -475,7 +475,7 @@ def _verdict_section(metrics: list[Metric], config) -> str:
            "agrees (with three voters, the one the two others outvote); <i>all agree</i>, <i>all differ</i>, or "
            "<i>undecided</i> (a pair with no verdict, or no single departure)." if len(config.tested) > 1 else "")
         + "</p>"
-        + table(["case", "model", "comparison", *ANALYSES], rows, attrs=' id="verdict-matrix"')
+        + table(["case", "model", "comparison", *METRIC_FAMILIES], rows, attrs=' id="verdict-matrix"')
     )
     return _section("verdict", body)
 

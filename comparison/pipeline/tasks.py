@@ -8,7 +8,7 @@ then simply not used).
 
 Analyses are named, not passed as functions, so tasks pickle cheaply into
 worker processes and the key does not depend on object identity. A name is
-either a key of :data:`ANALYSES` or a ``"module:function"`` path (used by
+either a registered analysis (:mod:`comparison.pipeline.analyses`) or a ``"module:function"`` path (used by
 tests for cheap stand-ins and by extensions). The runner's signature is
 ``runner(task, seed) -> TaskOutput``, where ``seed`` is the ``end_state`` of
 the task named by ``task.seed_from`` as read back from the store (``None``
@@ -59,14 +59,14 @@ RUNNERS_MODULE = "comparison.pipeline.runners"
 #: The project root: the folder holding the top-level packages.
 ROOT = Path(__file__).resolve().parents[2]
 
-#: Named analyses -> ``"module:function"`` runner (see the module docstring for the signature).
-ANALYSES: dict[str, str] = {
-    name: f"comparison.pipeline.runners:run_{name}"
-    for name in (
-        "bifurcation", "orbit", "lyapunov", "locate", "static_modes", "signals", "rosenstein", "settling", "invariants",
-        "fd_steps", "ride", "orbit_probe",
-    )
-}
+
+
+def _analyses() -> dict:
+    """The registry of named analyses (:data:`comparison.pipeline.analyses.ANALYSES`), imported when first asked:
+    it imports the runners, which import this module."""
+    from comparison.pipeline.analyses import ANALYSES
+
+    return ANALYSES
 
 Direction = Literal["forward", "backward"]
 
@@ -257,7 +257,8 @@ class Task:
     speed_m_s
         Train speed [m/s], positive and finite.
     analysis
-        A key of :data:`ANALYSES` or a ``"module:function"`` runner path.
+        A registered analysis (:data:`comparison.pipeline.analyses.ANALYSES`) or a ``"module:function"`` runner
+        path.
     settings
         A frozen dataclass of the analysis' settings (part of the key).
     solver
@@ -284,8 +285,8 @@ class Task:
             raise ValueError(f"settings: expected a frozen dataclass instance, got {type(self.settings).__name__}")
         if not self.settings.__dataclass_params__.frozen:
             raise ValueError(f"settings: {type(self.settings).__name__} must be a frozen dataclass")
-        if self.analysis not in ANALYSES and ":" not in self.analysis:
-            names = ", ".join(ANALYSES)
+        if self.analysis not in _analyses() and ":" not in self.analysis:
+            names = ", ".join(_analyses())
             raise ValueError(f"analysis: expected one of {names} or 'module:function', got {self.analysis!r}")
         if self.seed_from is not None and not (len(self.seed_from) == 64 and _is_hex(self.seed_from)):
             raise ValueError(f"seed_from: expected a 64-hex-digit task key, got {self.seed_from!r}")
@@ -331,7 +332,8 @@ class Task:
 
     def runner(self) -> Callable[[Task, np.ndarray | None], TaskOutput]:
         """Import and return the analysis runner."""
-        path = ANALYSES.get(self.analysis, self.analysis)
+        spec = _analyses().get(self.analysis)
+        path = spec.runner_path if spec is not None else self.analysis
         module_name, _, func_name = path.partition(":")
         return getattr(importlib.import_module(module_name), func_name)
 

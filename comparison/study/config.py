@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from comparison.dynamics.invariants import MIN_FLOOR_RUNS
+from comparison.pipeline.analyses import DERIVED_ROLES, ROLE_ANALYSIS, ROLES, analysis_spec
 from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES, engine_spec
 from comparison.pipeline.runners import (
     BifurcationSettings,
@@ -138,24 +139,8 @@ def comparison_kind(name: str) -> str:
     return name.partition(":")[0]
 
 
-ROLES = (
-    "static",
-    "bf_short",
-    "bf_settled",
-    "orbit",
-    "lyap_tangent",
-    "lyap_benettin",
-    "rosenstein",
-    "signals",
-    "signals_orbit",
-    "settling",
-    "orbit_fd",
-    "fd_steps",
-    "invariants",
-    "invariants_floor",
-    "ride",
-    "ride_floor",
-)
+# The study's roles (ROLES), each running one analysis (comparison.pipeline.analyses: ROLE_ANALYSIS); DERIVED_ROLES
+# are those the plan derives rather than a variant lists (below).
 
 #: The groups of cases, each with its own roles per variant.
 CASE_GROUPS = ("linear", "nonlinear", "random")
@@ -167,17 +152,16 @@ FULL_KIND = "full"
 #: Roles of a nonlinear case (contact loss, possible chaos): no paper figure set, no settling runs.
 NONLINEAR_ROLES = ("static", "bf_short", "bf_settled", "orbit", "orbit_fd", "lyap_tangent", "lyap_benettin")
 
-#: Roles the plan derives rather than a variant lists: ``orbit_fd`` is the baseline's orbit with the monodromy
-#: method of an engine under test that has no exact tangent, at that engine's orbit speeds; ``fd_steps`` the
-#: FD step study of the baseline's multipliers at the same speeds (the method error against the exact tangent
-#: at every relative step, from which the study's FD step is chosen).
-#: ``invariants`` / ``invariants_floor``: in the nonlinear cases, at every speed an engine under test runs, the
-#: attractor's statistical invariants of that engine and of the baseline, and ``floor_runs - 1`` more baseline
-#: runs from perturbed initial states (the noise floor), so that a chaotic speed is compared by what exists
-#: there rather than point by point. ``ride_floor``: at every speed an engine under test rides, ``floor_runs - 1``
-#: more baseline rides perturbed half-way through the transient, so that railway criteria of a motion that
-#: diverges (wheels leaving the rail) are compared with the spread of the baseline's own runs.
-DERIVED_ROLES = ("orbit_fd", "fd_steps", "invariants", "invariants_floor", "ride_floor")
+# Roles the plan derives rather than a variant lists (DERIVED_ROLES): ``orbit_fd`` is the baseline's orbit with
+# the monodromy method of an engine under test that has no exact tangent, at that engine's orbit speeds;
+# ``fd_steps`` the FD step study of the baseline's multipliers at the same speeds (the method error against the
+# exact tangent at every relative step, from which the study's FD step is chosen).
+# ``invariants`` / ``invariants_floor``: in the nonlinear cases, at every speed an engine under test runs, the
+# attractor's statistical invariants of that engine and of the baseline, and ``floor_runs - 1`` more baseline
+# runs from perturbed initial states (the noise floor), so that a chaotic speed is compared by what exists
+# there rather than point by point. ``ride_floor``: at every speed an engine under test rides, ``floor_runs - 1``
+# more baseline rides perturbed half-way through the transient, so that railway criteria of a motion that
+# diverges (wheels leaving the rail) are compared with the spread of the baseline's own runs.
 
 #: Roles that need the engine's exact tangent-linear flow.
 TANGENT_ROLES = ("lyap_tangent",)
@@ -232,6 +216,10 @@ class RoleRun:
         _check_speeds(self.speeds_kmh, f"{self.role}.speeds_kmh")
         if not (dataclasses.is_dataclass(self.settings) and self.settings.__dataclass_params__.frozen):
             raise ValueError(f"{self.role}.settings: expected a frozen settings dataclass")
+        expected = analysis_spec(ROLE_ANALYSIS[self.role]).settings
+        if not isinstance(self.settings, expected):
+            raise ValueError(f"{self.role}.settings: expected {expected.__name__} (the {ROLE_ANALYSIS[self.role]} "
+                             f"analysis), got {type(self.settings).__name__}")
 
 
 @dataclass(frozen=True)

@@ -100,11 +100,6 @@ SIZE_FLOOR = 1.0e-9
 #: agrees to 5e-9 of its own range or better. 1e-6 is far above that round-off and far below any motion studied.
 RANGE_REL_FLOOR = 1.0e-6
 
-ANALYSES = (
-    "static", "modes", "time_history", "poincare", "orbit", "floquet", "mle", "regime", "bifurcation_speeds",
-    "statistics", "criteria", "psd",
-)
-
 
 @dataclass(frozen=True)
 class Metric:
@@ -116,7 +111,7 @@ class Metric:
     comparison : str
         ``engine:<engine>``, ``cross:<a>:<b>``, ``modelling``, ``method``, ``reduction`` or ``prediction``.
     analysis : str
-        One of :data:`ANALYSES`.
+        One of the metric families (:data:`comparison.pipeline.analyses.METRIC_FAMILIES`).
     name : str
         What is measured, in words.
     speed_kmh : float

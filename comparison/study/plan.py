@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from comparison.dynamics.results import SignalsResult
+from comparison.pipeline.analyses import ROLE_ANALYSIS
 from comparison.pipeline.executor import Executor
 from comparison.pipeline.progress import cost_order
 from comparison.pipeline.registry import trajectory_solver
@@ -21,26 +22,6 @@ from comparison.pipeline.tasks import Task, speed_chain, unique_tasks
 from comparison.study.config import REF_EXACT, Case, StudyConfig, Variant
 from comparison.study.regime_map import RegimeMapPlan, RegimeMapSpec, plan_regime_map
 from wagon.model import SolverSettings, kmh_to_m_s, m_s_to_kmh
-
-#: Role -> analysis (a name of comparison.pipeline.tasks.ANALYSES).
-ROLE_ANALYSIS = {
-    "static": "static_modes",
-    "bf_short": "bifurcation",
-    "bf_settled": "bifurcation",
-    "orbit": "orbit",
-    "lyap_tangent": "lyapunov",
-    "lyap_benettin": "lyapunov",
-    "rosenstein": "rosenstein",
-    "signals": "signals",
-    "signals_orbit": "signals",
-    "settling": "settling",
-    "orbit_fd": "orbit",
-    "fd_steps": "fd_steps",
-    "invariants": "invariants",
-    "invariants_floor": "invariants",
-    "ride": "ride",
-    "ride_floor": "ride",
-}
 
 # ---------------------------------------------------------------------------------------------
 # The plan
