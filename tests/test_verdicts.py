@@ -65,7 +65,7 @@ SPEED = 100.0
 SIZING = dataclasses.replace(TINY_SIZING, grid_kmh=(60.0, SPEED), settled_speeds_kmh=(), settling_speeds_kmh=(),
                              tested_cases=None)
 
-#: Every analysis the engine comparison reports (comparison.pipeline.analyses.METRIC_FAMILIES); each must have rows here.
+#: Every metric family the engine comparison reports (comparison.pipeline.analyses.METRIC_FAMILIES); each has rows.
 ENGINE_ANALYSES = ("static", "modes", "time_history", "poincare", "regime", "orbit", "floquet", "mle",
                    "bifurcation_speeds", "criteria")
 
