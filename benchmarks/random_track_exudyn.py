@@ -25,13 +25,15 @@ import argparse
 import contextlib
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from typing import Any
 
+import exudyn as exu
 import numpy as np
 
 import mbs_models.planar as planar
 from comparison.pipeline.registry import build_model
-from mbs_models.contact import HarmonicSum
+from mbs_models.contact import ProfileSegments
 from mbs_models.engine import build_model as build_exudyn
 from wagon.parameters import load_preset
 from wagon.random_track import generate_track
@@ -39,6 +41,39 @@ from wagon.track import RANDOM_PROFILE_DX_M, RANDOM_PROFILE_LENGTH_M
 from wagon.units import kmh_to_m_s
 
 SPEED_M_S = kmh_to_m_s(100.0)
+
+
+class HarmonicSum(ProfileSegments):
+    """Candidate (a) of the random-track study: the profile's harmonic sum inside the symbolic law.
+
+    No variables and no pre-step work, but ~1e4 cosine terms per wheel: measured 1400 times the chosen
+    segment variables' cost (benchmarks/random_track_exudyn.py). Kept only for that measurement.
+    """
+
+    harmonics: Any = None  # set by :func:`harmonic_candidate` before a system is built
+    ramp_m: float = 0.0
+
+    def update(self, t: float) -> None:  # noqa: ARG002 - nothing to set: the sum is a function of t alone
+        return None
+
+    def recording_function(self, i: int) -> Callable[..., Any]:
+        esym = exu.symbolic
+        wheel = self.wheels[i]
+        zero = esym.Real(0.0)
+        inv_g = 1.0 / wheel.hertz_coefficient
+        h = type(self).harmonics
+        ramp_m = type(self).ramp_m
+
+        def hertz_spring_force(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):  # noqa: ARG001
+            x = esym.max(wheel.speed_m_s * t - wheel.offset_m, zero)
+            total = esym.Real(0.0)
+            for a, w, p in zip(h.amplitude, h.omega_rad_m, h.phase_rad, strict=True):
+                total = total + float(a) * esym.cos(float(w) * x + float(p))
+            ramp = esym.IfThenElse(x < ramp_m, 0.5 * (1.0 - esym.cos(math.pi / ramp_m * x)), esym.Real(1.0))
+            compression = esym.max(-displacement - ramp * total, zero)
+            return -((compression * inv_g) ** 1.5)
+
+        return hertz_spring_force
 
 
 @contextlib.contextmanager

@@ -136,11 +136,6 @@ def python_profile_user_function(wheel: ProfileWheel) -> Callable[..., float]:
     return hertz_spring_force
 
 
-def vertical_python_profile_user_function(wheel: ProfileWheel) -> Callable[..., list[float]]:
-    """:func:`python_profile_user_function` for a Cartesian spring-damper: ``[0, -F_w, 0]`` [N]."""
-    return _vertical(python_profile_user_function(wheel))
-
-
 class ProfileSegments:
     """Named symbolic variables ``(jm, j0, j1, vm, v0, v1, v2)`` per wheel, set once per step (module docstring).
 
@@ -204,20 +199,6 @@ class ProfileSegments:
 
         return hertz_spring_force
 
-    def user_function(self, mbs: exu.MainSystem, connector: exu.ObjectIndex, i: int) -> Any:
-        """Record wheel ``i``'s law for ``connector`` (keep the returned object alive with the system)."""
-        from exudyn.utilities import CreateSymbolicUserFunction
-
-        return CreateSymbolicUserFunction(mbs, self.recording_function(i), "springForceUserFunction", connector)
-
-    def vertical_user_function(self, mbs: exu.MainSystem, connector: exu.ObjectIndex, i: int) -> Any:
-        """:meth:`user_function` for a Cartesian spring-damper ``connector``: ``[0, -F_w, 0]`` [N] (keep it alive)."""
-        from exudyn.utilities import CreateSymbolicUserFunction
-
-        return CreateSymbolicUserFunction(
-            mbs, _vertical(self.recording_function(i)), "springForceUserFunction", connector
-        )
-
 
 def python_user_function(wheel: WheelContact) -> Callable[..., float]:
     """A Python spring-force user function returning ``-F_w`` [N] (module docstring)."""
@@ -249,18 +230,6 @@ def _symbolic_recording_function(wheel: WheelContact) -> Callable[..., Any]:
     return hertz_spring_force
 
 
-def symbolic_user_function(mbs: exu.MainSystem, connector: exu.ObjectIndex, wheel: WheelContact) -> Any:
-    """Record the law as an Exudyn symbolic user function for ``connector``.
-
-    The returned object owns the expression tree: keep a reference to it for as
-    long as the system lives (Exudyn's documented requirement).
-    """
-    # Imported here: exudyn.utilities pulls in the whole utility stack, needed only when building.
-    from exudyn.utilities import CreateSymbolicUserFunction
-
-    return CreateSymbolicUserFunction(mbs, _symbolic_recording_function(wheel), "springForceUserFunction", connector)
-
-
 def _vertical(scalar: Callable[..., Any]) -> Callable[..., Any]:
     """The scalar law on the ``y`` (vertical) components of a Cartesian spring-damper's vectors; 0 along x, z."""
 
@@ -271,21 +240,39 @@ def _vertical(scalar: Callable[..., Any]) -> Callable[..., Any]:
     return hertz_vertical_force
 
 
-def vertical_python_user_function(wheel: WheelContact) -> Callable[..., list[float]]:
-    """:func:`python_user_function` for a Cartesian spring-damper: ``[0, -F_w, 0]`` [N] (module docstring)."""
-    return _vertical(python_user_function(wheel))
+def contact_user_function(
+    mbs: exu.MainSystem,
+    connector: exu.ObjectIndex,
+    implementation: str,
+    wheel: WheelContact | ProfileWheel,
+    *,
+    segments: ProfileSegments | None = None,
+    index: int = 0,
+    vertical: bool = False,
+) -> Any:
+    """One wheel's Hertz law as ``connector``'s spring-force user function, composed from its parts.
 
+    The law is the rail input ``eta_i(t)`` of the wheel's track (the cosine rail of a :class:`WheelContact`, or
+    a sampled profile: a :class:`ProfileWheel`, symbolically through wheel ``index`` of ``segments``) under the
+    Hertz law of the compression (module docstring), in one ``implementation`` (``"symbolic"``: a recorded
+    expression tree; ``"python"``: a callback calling :mod:`wagon.contact` and :mod:`wagon.track`). ``vertical``
+    puts it on the ``y`` components of a Cartesian spring-damper (the 3D wagon) instead of a coordinate spring.
 
-def vertical_symbolic_user_function(mbs: exu.MainSystem, connector: exu.ObjectIndex, wheel: WheelContact) -> Any:
-    """:func:`symbolic_user_function` for a Cartesian spring-damper ``connector``: ``[0, -F_w, 0]`` [N].
-
-    Keep the returned object alive for as long as the system lives (it owns the expression tree).
+    Returns the object that must stay alive as long as the system (Exudyn's requirement for user functions).
     """
-    from exudyn.utilities import CreateSymbolicUserFunction
+    if implementation == "symbolic":
+        # Imported here: exudyn.utilities pulls in the whole utility stack, needed only when building.
+        from exudyn.utilities import CreateSymbolicUserFunction
 
-    return CreateSymbolicUserFunction(
-        mbs, _vertical(_symbolic_recording_function(wheel)), "springForceUserFunction", connector
-    )
+        if isinstance(wheel, ProfileWheel) and segments is None:
+            raise ValueError("contact: a symbolic law on a sampled profile reads it from its ProfileSegments")
+        law = segments.recording_function(index) if segments is not None else _symbolic_recording_function(wheel)
+        return CreateSymbolicUserFunction(mbs, _vertical(law) if vertical else law, "springForceUserFunction",
+                                          connector)
+    if implementation == "python":
+        law = python_profile_user_function(wheel) if isinstance(wheel, ProfileWheel) else python_user_function(wheel)
+        return _vertical(law) if vertical else law
+    raise ValueError(f"contact_function: expected symbolic or python for a user function, got {implementation!r}")
 
 
 def linear_spring_coefficients(static_force_n: float, static_compression_m: float, tangent_stiffness_n_per_m: float):
@@ -319,40 +306,7 @@ def evaluate_symbolic(wheel: WheelContact, times_s, displacements_m):
     node = mbs.AddNode(eii.NodePointGround())
     marker = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=0))
     connector = mbs.AddObject(eii.ObjectConnectorCoordinateSpringDamper(markerNumbers=[marker, marker]))
-    func = symbolic_user_function(mbs, connector, wheel)
+    func = contact_user_function(mbs, connector, "symbolic", wheel)
     return np.array(
         [[func.Evaluate(mbs, float(t), 0, float(u), 0.0, 0.0, 0.0, 0.0) for u in displacements_m] for t in times_s]
     )
-
-
-class HarmonicSum(ProfileSegments):
-    """Candidate (a) of the random-track study: the profile's harmonic sum inside the symbolic law.
-
-    No variables and no pre-step work, but ~1e4 cosine terms per wheel: measured 1400 times the chosen
-    segment variables' cost (benchmarks/random_track_exudyn.py). Kept only for that measurement.
-    """
-
-    harmonics: Any = None  # set by :func:`harmonic_candidate` before a system is built
-    ramp_m: float = 0.0
-
-    def update(self, t: float) -> None:  # noqa: ARG002 - nothing to set: the sum is a function of t alone
-        return None
-
-    def recording_function(self, i: int) -> Callable[..., Any]:
-        esym = exu.symbolic
-        wheel = self.wheels[i]
-        zero = esym.Real(0.0)
-        inv_g = 1.0 / wheel.hertz_coefficient
-        h = type(self).harmonics
-        ramp_m = type(self).ramp_m
-
-        def hertz_spring_force(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):  # noqa: ARG001
-            x = esym.max(wheel.speed_m_s * t - wheel.offset_m, zero)
-            total = esym.Real(0.0)
-            for a, w, p in zip(h.amplitude, h.omega_rad_m, h.phase_rad, strict=True):
-                total = total + float(a) * esym.cos(float(w) * x + float(p))
-            ramp = esym.IfThenElse(x < ramp_m, 0.5 * (1.0 - esym.cos(math.pi / ramp_m * x)), esym.Real(1.0))
-            compression = esym.max(-displacement - ramp * total, zero)
-            return -((compression * inv_g) ** 1.5)
-
-        return hertz_spring_force

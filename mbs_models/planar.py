@@ -52,10 +52,8 @@ from mbs_models.contact import (
     ProfileSegments,
     ProfileWheel,
     WheelContact,
+    contact_user_function,
     linear_spring_coefficients,
-    python_profile_user_function,
-    python_user_function,
-    symbolic_user_function,
 )
 from mbs_models.copies import ExudynCopies
 from wagon.layout import PLANES, Layout, LayoutBody, Point
@@ -260,18 +258,9 @@ class PlanarSystem(ExudynCopies):
                     )
                 else:
                     co = mbs.AddObject(eii.ObjectConnectorCoordinateSpringDamper(markerNumbers=[ground_coordinate, mw]))
-                    if contact_function == "symbolic" and self._segments is not None:
-                        uf = self._segments.user_function(mbs, co, i)
-                    elif contact_function == "symbolic":
-                        uf = symbolic_user_function(mbs, co, wheel)
-                    elif contact_function == "python" and profile:
-                        uf = python_profile_user_function(self._profile_wheel(track, i, speed_m_s, params))
-                    elif contact_function == "python":
-                        uf = python_user_function(wheel)
-                    else:
-                        raise ValueError(
-                            f"contact_function: expected symbolic, python or linear, got {contact_function!r}"
-                        )
+                    uf = contact_user_function(
+                        mbs, co, contact_function, self._profile_wheel(track, i, speed_m_s, params) if profile
+                        else wheel, segments=self._segments, index=i)
                     self._keep_alive.append(uf)
                     mbs.SetObjectParameter(co, "springForceUserFunction", uf)
                 contacts.append(co)

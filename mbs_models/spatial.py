@@ -42,7 +42,7 @@ Exudyn vs reference/exact is pure engine error):
 * **Wheel-rail contact**: an ``ObjectConnectorCartesianSpringDamper`` from a ground point at the wheel's
   reference contact point to the wheel's contact point on the wheelset, zero stiffness, with the Hertz law
   of its rail (left or right) on the vertical components as a spring-force user function
-  (:func:`mbs_models.contact.vertical_symbolic_user_function`): the vertical displacement of the contact
+  (:func:`mbs_models.contact.contact_user_function`, ``vertical=True``): the vertical displacement of the contact
   point is ``-(z + y sin(phi))``, the compression of §2.5. On the random track each wheel reads its own rail of
   the stored profile (left or right, :meth:`wagon.random_track.TrackProfile.rail_m`) through the planar
   system's technique: symbolic variables holding the profile segments around the wheel, set by a pre-step
@@ -67,10 +67,8 @@ from mbs_models.contact import (
     ProfileSegments,
     ProfileWheel,
     WheelContact,
+    contact_user_function,
     linear_spring_coefficients,
-    vertical_python_profile_user_function,
-    vertical_python_user_function,
-    vertical_symbolic_user_function,
 )
 from mbs_models.copies import ExudynCopies
 from mbs_models.planar import LinearContact, reference_heights_m
@@ -326,14 +324,9 @@ class SpatialSystem(ExudynCopies):
                     co = mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
                         markerNumbers=[mg, mw], stiffness=[0.0, 0.0, 0.0], damping=[0.0, 0.0, 0.0]
                     ))
-                    if contact_function == "symbolic" and self._segments is not None:
-                        uf = self._segments.vertical_user_function(mbs, co, i)
-                    elif contact_function == "symbolic":
-                        uf = vertical_symbolic_user_function(mbs, co, wheel)
-                    elif profile:
-                        uf = vertical_python_profile_user_function(self._profile_wheel(track, i, speed_m_s, params))
-                    else:
-                        uf = vertical_python_user_function(wheel)
+                    uf = contact_user_function(
+                        mbs, co, contact_function, self._profile_wheel(track, i, speed_m_s, params) if profile
+                        else wheel, segments=self._segments, index=i, vertical=True)
                     self._keep_alive.append(uf)
                     mbs.SetObjectParameter(co, "springForceUserFunction", uf)
                 contacts.append(co)

@@ -49,9 +49,11 @@ def test_import_rules(package):
     assert not offenders, "\n".join(offenders)
 
 
-#: Scripts that measure Exudyn's own cost (its C++ floor, a kinematic-tree marker): they must build Exudyn objects
+#: Scripts that measure Exudyn's own cost (its C++ floor, a kinematic-tree marker, a rejected contact candidate):
+#: they must build Exudyn objects
 #: directly, and they live outside the engine package so that no result key hashes them.
-ENGINE_MEASUREMENTS = {"benchmarks/exudyn_step_cost.py", "benchmarks/exudyn_tree_marker.py"}
+ENGINE_MEASUREMENTS = {"benchmarks/exudyn_step_cost.py", "benchmarks/exudyn_tree_marker.py",
+                       "benchmarks/random_track_exudyn.py"}
 
 
 def test_only_mbs_models_imports_exudyn_among_packages():
