@@ -558,9 +558,11 @@ def _solver_table(plan: StudyPlan, store: ResultStore) -> str:
         text = ", ".join(f"{k}={v}" for k, v in sorted(fields_.items())) if fields_ else "engine default (not recorded)"
         seen[(p.variant.engine, text)] = seen.get((p.variant.engine, text), 0) + 1
     rows = [td(engine) + td(text) + td(n) for (engine, text), n in sorted(seen.items())]
+    defaults = "; ".join(f"{engine_spec(t.engine).label}: {engine_spec(t.engine).methods[0]}"
+                         for t in plan.config.tested)
     return ("<h3>Solver settings</h3><p>As stored with each task (part of its key). The reference integrates "
             "with its compiled classical RK4, each engine under test with its own default integrator (the first "
-            "of its registry entry: Exudyn's explicit RK44); the fixed-step ones take steps "
+            f"of its registry entry; {esc(defaults or 'no engine under test')}); the fixed-step ones take steps "
             "h = T / ceil(T / max_step_s), which divide the forcing period T = d / V, so stroboscopic samples "
             "fall on steps. Adaptive tolerances (rtol, atol) are unused by fixed-step methods.</p>"
             + table(["engine", "settings", "tasks"], rows, attrs=' id="solver-table"'))
