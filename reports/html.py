@@ -46,7 +46,7 @@ from comparison.pipeline.runners import (
 from comparison.pipeline.store import ResultStore
 from comparison.pipeline.tasks import code_version
 from comparison.study.claims import AMPLITUDE_REL_TOL, PAPER_AMPLITUDES_MM, Claim, _regime_text, paper_claims
-from comparison.study.config import CASE_GROUPS, REF_EXACT, REF_PAPER, Variant, comparison_kind
+from comparison.study.config import CASE_GROUPS, REF_EXACT, REF_PAPER, Variant, comparison_engines, comparison_kind
 from comparison.study.metrics import (
     EXCEEDS,
     METHOD_TOL,
@@ -343,12 +343,11 @@ PERIODIC_ANALYSES = ("poincare", "orbit", "floquet", "regime", "bifurcation_spee
 
 def comparison_label(name: str) -> str:
     """A comparison's name in words: ``engine:<e>`` and ``cross:<a>:<b>`` with the engines' registry labels."""
-    kind, _, engines = name.partition(":")
+    kind, labels = comparison_kind(name), [engine_spec(e).label for e in comparison_engines(name)]
     if kind == "engine":
-        return f"engine error ({engine_spec(engines).label} vs reference/exact)"
+        return f"engine error ({labels[0]} vs reference/exact)"
     if kind == "cross":
-        a, b = (engine_spec(e).label for e in engines.split(":"))
-        return f"engines under test against each other ({a} vs {b})"
+        return f"engines under test against each other ({labels[0]} vs {labels[1]})"
     return COMPARISON_LABELS.get(name, name)
 
 
@@ -366,8 +365,6 @@ def _not_planned(config, case: str, analysis: str) -> str:
 
 #: Rows of the worst metrics shown above a folded full table.
 WORST_ROWS = 12
-#: Where a finding's analysis is shown in full (the metrics section for the rest).
-ANALYSIS_SECTIONS = FAMILY_SECTIONS
 
 
 def _ratio(m: Metric) -> float:
@@ -399,7 +396,7 @@ def _summary_section(metrics: list[Metric]) -> str:
         findings = sorted({(c.case, c.analysis, c.verdict) for c in cells
                            if (c.comparison, c.model) == (comp, model) and c.verdict not in (PASS, NOT_APPLICABLE)})
         links = ", ".join(
-            f'<a href="#{ANALYSIS_SECTIONS.get(a, "verdict")}">{esc(case)} {esc(a)}: '
+            f'<a href="#{FAMILY_SECTIONS.get(a, "verdict")}">{esc(case)} {esc(a)}: '
             f'{esc(VERDICT_LABELS.get(v, v.upper()))}</a>' for case, a, v in findings
         ) or "none"
         # the group's worst verdict colours it: an EXCEEDS is a finding about the model, not a failure
@@ -413,7 +410,7 @@ def _summary_section(metrics: list[Metric]) -> str:
         if comparison_kind(m.comparison) == "engine" and m.verdict != NOT_APPLICABLE:
             engine_metrics.setdefault(m.comparison, []).append(m)
     headline = ("Engine error: " + "; ".join(
-        f"{engine_spec(comp.partition(':')[2]).label}: {sum(m.verdict == PASS for m in ms)} of {len(ms)} "
+        f"{engine_spec(comparison_engines(comp)[0]).label}: {sum(m.verdict == PASS for m in ms)} of {len(ms)} "
         "engine-vs-reference metrics pass" for comp, ms in engine_metrics.items())
         if engine_metrics else "No engine-vs-reference metric in this study")
     body = (f"<p><b>{esc(headline)}.</b> Per comparison and model kind: metrics passed, the worst value as a "

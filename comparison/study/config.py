@@ -125,7 +125,7 @@ class Comparison:
         if self.kind == "engine":
             return engine_comparison(self.test.engine)
         if self.kind == "cross":
-            return f"cross:{self.test.engine}:{self.baseline.engine}"
+            return cross_comparison(self.test.engine, self.baseline.engine)
         return self.kind
 
 
@@ -134,13 +134,21 @@ def engine_comparison(engine: str) -> str:
     return f"engine:{engine}"
 
 
+def cross_comparison(test: str, baseline: str) -> str:
+    """The comparison name of engine ``test`` against engine ``baseline``, both under test."""
+    return f"cross:{test}:{baseline}"
+
+
 def comparison_kind(name: str) -> str:
     """``engine``, ``cross``, ``modelling`` (or another metric family's name) of a comparison name."""
     return name.partition(":")[0]
 
 
-# The study's roles (ROLES), each running one analysis (comparison.pipeline.analyses: ROLE_ANALYSIS); DERIVED_ROLES
-# are those the plan derives rather than a variant lists (below).
+def comparison_engines(name: str) -> tuple[str, ...]:
+    """The engines a comparison name names: one for ``engine:<e>``, two for ``cross:<a>:<b>``, none otherwise."""
+    _, _, engines = name.partition(":")
+    return tuple(engines.split(":")) if engines else ()
+
 
 #: The groups of cases, each with its own roles per variant.
 CASE_GROUPS = ("linear", "nonlinear", "random")
@@ -830,7 +838,7 @@ DEFAULT_SIZING = Sizing(
     ride_speeds_kmh=(60.0, 70.0, 100.0, 120.0, 160.0),
     tested_ride_speeds_kmh=(70.0, 100.0, 120.0),
     ride=RideSettings(duration_s=65.0, transient_s=5.0),
-    # the full 3D wagon: orbits of the reference over the paper's focus, one 20 s record (51 periods at 100 km/h);
+    # the full 3D wagon: orbits of the reference over the paper's focus, one 20 s record (51 periods at 100 km/h)
     kinds=(KindSizing(
         FULL_KIND,
         orbit_speeds_kmh=(60.0, 80.0, 100.0, 120.0, 140.0, 160.0),

@@ -52,7 +52,15 @@ from comparison.dynamics.results import BruteForceResult, LyapunovResult, OrbitR
 from comparison.pipeline.registry import engine_spec
 from comparison.pipeline.runners import BruteForcePoint, FdStepResult, OrbitPoint, RideResult, StaticModesResult
 from comparison.pipeline.store import ResultStore
-from comparison.study.config import REF_EXACT, Variant, comparison_kind
+from comparison.study.config import (
+    FULL_KIND,
+    REF_EXACT,
+    Variant,
+    comparison_engines,
+    comparison_kind,
+    cross_comparison,
+    engine_comparison,
+)
 from comparison.study.plan import PlannedTask, StudyPlan, load, signals_of
 from wagon.model import dof_names
 
@@ -171,11 +179,9 @@ def tolerance_of(comparison: str, key: str) -> float:
     two engines under test, each within its bound of the baseline, are within the sum of their bounds of each
     other.
     """
-    kind, _, engines = comparison.partition(":")
-    if kind == "engine":
-        return engine_spec(engines).tolerances.of(key)
-    if kind == "cross":
-        return sum(engine_spec(e).tolerances.of(key) for e in engines.split(":"))
+    kind = comparison_kind(comparison)
+    if kind in ("engine", "cross"):
+        return sum(engine_spec(e).tolerances.of(key) for e in comparison_engines(comparison))
     return {"modelling": MODELLING_TOL, "method": METHOD_TOL}[kind][key]
 
 
@@ -293,8 +299,7 @@ def compute_metrics(plan: StudyPlan, store: ResultStore) -> list[Metric]:
             if plan.select(case=case.name, model=model, variant=REF_EXACT, role="orbit_fd"):
                 out += _fd_method_metrics(plan, store, case.name, model)
             out += _prediction_metrics(plan, store, case.name, model)
-        if REDUCED_KIND in c.models_of(case.name) and any(
-                case.name in c.cases_of_kind(k) for k in REDUCIBLE_KINDS):
+        if case.name in c.cases_of_kind(FULL_KIND):
             out += _reduction_metrics(plan, store, case.name)
     return out
 
@@ -658,8 +663,6 @@ def _ride_criteria_vs_floor(case: str, model: str, comparison: str, test: Varian
 
 #: The planar model the full 3D wagon reduces to on identical rails.
 REDUCED_KIND = "half"
-#: The model kinds that reduce to it (their reduction metrics, :func:`_reduction_metrics`).
-REDUCIBLE_KINDS = ("full",)
 
 
 def _reduction_metrics(plan: StudyPlan, store: ResultStore, case: str) -> list[Metric]:
@@ -671,8 +674,6 @@ def _reduction_metrics(plan: StudyPlan, store: ResultStore, case: str) -> list[M
     among the full model's. Tolerances are the engine tolerances (they bound round-off and the engines' own
     numerical differentiation).
     """
-    from comparison.study.config import FULL_KIND
-
     rows: list[Metric] = []
     c = plan.config
     if REDUCED_KIND not in c.models_of(case):
@@ -887,8 +888,8 @@ def vote_matrix(cells: Iterable[MatrixCell], baseline: str, engines: Sequence[st
     if len(engines) < 2:
         return []
     voters = (baseline, *engines)
-    pair_names = {frozenset((baseline, e)): f"engine:{e}" for e in engines}
-    pair_names |= {frozenset((a, b)): f"cross:{a}:{b}" for i, a in enumerate(engines) for b in engines[i + 1:]}
+    pair_names = {frozenset((baseline, e)): engine_comparison(e) for e in engines}
+    pair_names |= {frozenset((a, b)): cross_comparison(a, b) for i, a in enumerate(engines) for b in engines[i + 1:]}
     by: dict[tuple[str, str, str], dict[str, str]] = {}
     for c in cells:
         if c.comparison in pair_names.values():
