@@ -159,10 +159,8 @@ class ExudynModel(WagonShape):
             self.params, self.layout, self.track, n_copies=1, contact_function=contact, speed_m_s=1.0,
             flat_track=True,
         )
-        plane = self.layout.plane
-        weighted = plane is None or plane.gravity  # no weight in the horizontal plane
         weights = np.array([b.mass_kg for b in self.layout.bodies]) * (
-            self.params.environment.gravity_m_per_s2 if weighted else 0.0)
+            self.params.environment.gravity_m_per_s2 if self.layout.weighted else 0.0)
         weight = float(weights.max())
         if self.n_wheels and not weight > 0.0:
             # no load on the Hertz contacts: their stiffness vanishes and the residual has no scale

@@ -56,7 +56,7 @@ from mbs_models.contact import (
     linear_spring_coefficients,
 )
 from mbs_models.copies import ExudynCopies
-from wagon.layout import PLANES, Layout, LayoutBody, Point
+from wagon.layout import PLANAR_COORDINATES, PLANAR_DIRECTIONS, Layout, LayoutBody, Point
 from wagon.parameters import WagonParameters
 from wagon.track import CosineTrack, RandomTrack
 
@@ -69,10 +69,6 @@ WHEELSET_HEIGHT_ABOVE_RADIUS_M = 0.0
 BOGIE_HEIGHT_ABOVE_AXLE_M = 0.35
 CARBODY_HEIGHT_ABOVE_BOGIE_M = 1.2
 
-#: The coordinates and spring-damper directions of this planar system: each body's translation and rotation in its
-#: layout's plane (wagon.layout.PLANES), built alike in Exudyn's x-y plane (module docstring).
-_COORDINATES = tuple(c for plane in PLANES for c in (plane.translation, plane.rotation))
-_DIRECTIONS = tuple(plane.direction for plane in PLANES)
 
 
 def reference_heights_m(params: WagonParameters) -> dict[str, float]:
@@ -85,7 +81,9 @@ def reference_heights_m(params: WagonParameters) -> dict[str, float]:
 
 def check_planar(layout: Layout, track: PlanarTrack) -> None:
     """``ValueError`` unless this planar system can build ``layout`` under ``track`` (bounce and pitch, one rail)."""
-    layout.check_supported("the Exudyn planar wagon", coordinates=_COORDINATES, planar=True, directions=_DIRECTIONS)
+    # each body's translation and rotation in its layout's plane, built alike in Exudyn's x-y plane (module docstring)
+    layout.check_supported("the Exudyn planar wagon", coordinates=PLANAR_COORDINATES, planar=True,
+                           directions=PLANAR_DIRECTIONS)
     plane = layout.plane
     shapes = ((plane.translation, plane.rotation), (plane.translation,))
     for b in layout.bodies:
@@ -203,7 +201,7 @@ class PlanarSystem(ExudynCopies):
                     )
                 nodes[b.name] = node
                 bodies[b.name] = body
-                if plane.gravity:
+                if layout.weighted:
                     centre = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=body, localPosition=[0.0, 0.0, 0.0]))
                     mbs.AddLoad(eii.LoadForceVector(markerNumber=centre, loadVector=[0.0, -b.mass_kg * gravity, 0.0]))
 

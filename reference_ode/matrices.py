@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wagon.layout import PLANES, Layout, layout
+from wagon.layout import PLANAR_COORDINATES, PLANAR_DIRECTIONS, Layout, layout
 from wagon.parameters import WagonParameters
 
 #: Body index of the fixed ground in :class:`SpringDamper` (it has no coordinates).
@@ -84,11 +84,6 @@ class Topology:
     weighted: bool = True
 
 
-#: The coordinates of these planar equations: each body's translation and rotation in its layout's plane
-#: (wagon.layout.PLANES: bounce and pitch in the vertical plane, lateral displacement and yaw in the horizontal).
-SUPPORTED_COORDINATES = tuple(c for plane in PLANES for c in (plane.translation, plane.rotation))
-SUPPORTED_DIRECTIONS = tuple(plane.direction for plane in PLANES)
-
 
 def topology(params: WagonParameters, model: str) -> Topology:
     """The layout of ``model`` (:func:`wagon.layout.layout`) as coordinate indices, in the layout's order.
@@ -109,8 +104,10 @@ def topology(params: WagonParameters, model: str) -> Topology:
 
 def topology_of(lay: Layout) -> Topology:
     """:func:`topology` of a given layout (see there)."""
-    lay.check_supported("the reference engine (planar equations)", coordinates=SUPPORTED_COORDINATES, planar=True,
-                        directions=SUPPORTED_DIRECTIONS)
+    # each body's translation and rotation in its layout's plane (wagon.layout.PLANES: bounce and pitch in the
+    # vertical plane, lateral displacement and yaw in the horizontal one)
+    lay.check_supported("the reference engine (planar equations)", coordinates=PLANAR_COORDINATES, planar=True,
+                        directions=PLANAR_DIRECTIONS)
     plane = lay.plane
     u, rot = plane.translation, plane.rotation
     index = {b.name: i for i, b in enumerate(lay.bodies)}
@@ -136,7 +133,7 @@ def topology_of(lay: Layout) -> Topology:
     )
     wheel_dofs = tuple(lay.dof_index(c.wheelset, "z") for c in lay.contacts)
     return Topology(model=lay.kind, bodies=bodies, elements=elements, wheel_dofs=wheel_dofs, n_dof=lay.n_dof,
-                    weighted=plane.gravity)
+                    weighted=lay.weighted)
 
 
 def element_direction(topo: Topology, element: SpringDamper) -> np.ndarray:

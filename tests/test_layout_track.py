@@ -209,7 +209,8 @@ def test_the_vocabulary_takes_any_rigid_body_coordinates_and_the_engines_refuse_
     assert [wl.is_rotation(wl.coordinate_of(n)) for n in (*lay.dof_names, "wheelset1_yaw_dot")] == [False, True, True]
     # lateral displacement and yaw on lateral springs: the horizontal plane, which the planar engines build
     assert lay.plane.name == "horizontal" and not lay.plane.gravity
-    assert topology_of(lay).weighted is False
+    assert topology_of(lay).weighted is False and not lay.weighted
+    assert wl.layout(PAPER, "quarter").weighted and wl.layout(PAPER, "full").weighted  # the vertical plane, 3D
     mixed = _lateral_layout(("y", "pitch"))  # a translation of one plane, a rotation of the other
     assert mixed.plane is None and not mixed.is_planar
     with pytest.raises(ValueError, match=r"the reference engine \(planar equations\) is planar; .* lies in no "

@@ -79,6 +79,11 @@ PLANES: tuple[Plane, ...] = (
     Plane("horizontal", "y", "yaw", "lateral", gravity=False),
 )
 
+#: What a planar engine builds, whichever plane a layout lies in: each plane's translation and rotation, and the
+#: direction its spring-dampers act in.
+PLANAR_COORDINATES: tuple[str, ...] = tuple(c for plane in PLANES for c in (plane.translation, plane.rotation))
+PLANAR_DIRECTIONS: tuple[str, ...] = tuple(plane.direction for plane in PLANES)
+
 
 def is_rotation(coordinate: str) -> bool:
     """Whether ``coordinate`` (of :data:`COORDINATES`) is an angle [rad] rather than a displacement [m]."""
@@ -384,6 +389,12 @@ class Layout:
     def is_planar(self) -> bool:
         """Whether the layout lies in one of :data:`PLANES` (:attr:`plane`)."""
         return self.plane is not None
+
+    @property
+    def weighted(self) -> bool:
+        """Whether gravity acts along its bodies' motion: in 3D, and in a plane that has weight (the vertical)."""
+        plane = self.plane
+        return plane is None or plane.gravity
 
     def check_supported(self, engine: str, *, coordinates: tuple[str, ...], planar: bool = False,
                         directions: tuple[str, ...] = ("vertical",), normal_laws: tuple[str, ...] = ("hertz",),
