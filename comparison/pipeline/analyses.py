@@ -98,7 +98,16 @@ ANALYSES: dict[str, AnalysisSpec] = {spec.name: spec for spec in ANALYSIS_SPECS}
 ROLE_ANALYSIS: dict[str, str] = {role: spec.name for spec in ANALYSIS_SPECS
                                  for role in (*spec.roles, *spec.derived_roles)}
 
-#: The study's roles that a variant lists, those the plan derives, and all of them.
+#: The study's roles that a variant lists, those the plan derives, and all of them. The derived ones: ``orbit_fd``
+#: is the baseline's orbit with the monodromy method of an engine under test that has no exact tangent, at that
+#: engine's orbit speeds; ``fd_steps`` the FD step study of the baseline's multipliers at the same speeds (the
+#: method error against the exact tangent at every relative step, from which the study's FD step is chosen);
+#: ``invariants`` / ``invariants_floor``: in the nonlinear cases, at every speed an engine under test runs, the
+#: attractor's statistical invariants of that engine and of the baseline, and ``floor_runs - 1`` more baseline
+#: runs from perturbed initial states (the noise floor), so that a chaotic speed is compared by what exists
+#: there rather than point by point; ``ride_floor``: at every speed an engine under test rides, ``floor_runs - 1``
+#: more baseline rides perturbed half-way through the transient, so that railway criteria of a motion that
+#: diverges (wheels leaving the rail) are compared with the spread of the baseline's own runs.
 LISTED_ROLES: tuple[str, ...] = tuple(role for spec in ANALYSIS_SPECS for role in spec.roles)
 DERIVED_ROLES: tuple[str, ...] = tuple(role for spec in ANALYSIS_SPECS for role in spec.derived_roles)
 ROLES: tuple[str, ...] = LISTED_ROLES + DERIVED_ROLES

@@ -53,12 +53,11 @@ PACKAGE = "wagon-study"
 #: (which tasks; its configuration enters each task's identity), and ``reports`` (readers).
 COMPUTING_SOURCES = ("wagon", "comparison/dynamics", "comparison/pipeline/runners.py")
 
-#: The module every task's analysis is run from (the named analyses' runners, :data:`ANALYSES`).
+#: The module every named analysis's runner is in (comparison.pipeline.analyses).
 RUNNERS_MODULE = "comparison.pipeline.runners"
 
 #: The project root: the folder holding the top-level packages.
 ROOT = Path(__file__).resolve().parents[2]
-
 
 
 def _analyses() -> dict:

@@ -160,17 +160,6 @@ FULL_KIND = "full"
 #: Roles of a nonlinear case (contact loss, possible chaos): no paper figure set, no settling runs.
 NONLINEAR_ROLES = ("static", "bf_short", "bf_settled", "orbit", "orbit_fd", "lyap_tangent", "lyap_benettin")
 
-# Roles the plan derives rather than a variant lists (DERIVED_ROLES): ``orbit_fd`` is the baseline's orbit with
-# the monodromy method of an engine under test that has no exact tangent, at that engine's orbit speeds;
-# ``fd_steps`` the FD step study of the baseline's multipliers at the same speeds (the method error against the
-# exact tangent at every relative step, from which the study's FD step is chosen).
-# ``invariants`` / ``invariants_floor``: in the nonlinear cases, at every speed an engine under test runs, the
-# attractor's statistical invariants of that engine and of the baseline, and ``floor_runs - 1`` more baseline
-# runs from perturbed initial states (the noise floor), so that a chaotic speed is compared by what exists
-# there rather than point by point. ``ride_floor``: at every speed an engine under test rides, ``floor_runs - 1``
-# more baseline rides perturbed half-way through the transient, so that railway criteria of a motion that
-# diverges (wheels leaving the rail) are compared with the spread of the baseline's own runs.
-
 #: Roles that need the engine's exact tangent-linear flow.
 TANGENT_ROLES = ("lyap_tangent",)
 
@@ -866,6 +855,9 @@ def default_config() -> StudyConfig:
     )
 
 
+#: The quick and tiny studies' full wagon: on identical rails in the paper case, alone on antiphase rails.
+QUICK_KIND_CASES = (KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("paper-antiphase-rails",)),)
+
 #: The quick study's size: the default's on coarser grids and shorter runs.
 QUICK_SIZING = dataclasses.replace(
     DEFAULT_SIZING,
@@ -911,7 +903,7 @@ def quick_config() -> StudyConfig:
         "quick", tuple(Case(p, load_preset(p)) for p in QUICK_PRESETS), ("quarter", "half"),
         QUICK_SIZING, nonlinear_cases=("empty-wagon-large-irregularity",), nonlinear_models=("quarter",),
         random_cases=("paper-fra-5",),
-        kind_cases=(KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("paper-antiphase-rails",)),),
+        kind_cases=QUICK_KIND_CASES,
         # the quick study has no empty-wagon case: the depth map varies the 30 mm case's depth
         regime_maps=(RegimeMapSpec("depth", "empty-wagon-large-irregularity", "quarter", (60.0, 110.0, 160.0),
                                    VaryAxis.linspace("track.irregularity_depth_m", 0.005, 0.04, 2)),),
@@ -951,7 +943,7 @@ def tiny_config() -> StudyConfig:
         "tiny", tuple(Case(p, load_preset(p)) for p in QUICK_PRESETS), ("quarter",),
         TINY_SIZING, nonlinear_cases=("empty-wagon-large-irregularity",), nonlinear_models=("quarter",),
         random_cases=("paper-fra-5",),
-        kind_cases=(KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("paper-antiphase-rails",)),),
+        kind_cases=QUICK_KIND_CASES,
         regime_maps=(RegimeMapSpec("depth", "empty-wagon-large-irregularity", "quarter", (100.0,),
                                    VaryAxis.linspace("track.irregularity_depth_m", 0.01, 0.03, 2)),),
     )
