@@ -44,6 +44,7 @@ from typing import ClassVar
 import numpy as np
 import scipy.signal
 
+from comparison.dynamics.criteria import SPERLING_BAND_HZ, SPERLING_EXPONENT, floor_acceleration, sperling_weighting
 from comparison.dynamics.results import AnalysisResult
 from wagon.layout import Layout, Point
 from wagon.model import Status, Trajectory, WagonModel
@@ -348,8 +349,6 @@ def floor_spectrum(model: WagonModel, traj: Trajectory, static_loads_n: np.ndarr
     """The centre floor point's acceleration of a ride record (``traj`` sampled at ``fs_hz``), its Welch PSD over
     ``segment_s`` segments up to ``max_hz``, and on random track the linear prediction it is compared with
     (:func:`expected_welch_psd`, :func:`band_comparison`; docs/analyses.md §10)."""
-    from comparison.dynamics.criteria import SPERLING_BAND_HZ, SPERLING_EXPONENT, floor_acceleration, sperling_weighting
-
     names = model.state_names[: model.n_dof]
     seen = model.layout.observables
     iz, ip = names.index(seen.floor_bounce), names.index(seen.floor_pitch)
