@@ -10,9 +10,11 @@ newton(residual, jacobian, x0, ...) -> NewtonResult
 
 from __future__ import annotations
 
+from reference_ode.lateral import LateralReferenceModel
 from reference_ode.matrices import Matrices, Topology, assemble, topology
 from reference_ode.model import ReferenceModel
 from reference_ode.newton import NewtonResult, newton
+from wagon.layout import LATERAL_KINDS
 from wagon.model import SolverSettings
 from wagon.parameters import WagonParameters
 
@@ -23,19 +25,23 @@ def build_model(
     *,
     kinematics: str | None = "paper",
     solver: SolverSettings | None = None,
-) -> ReferenceModel:
-    """The reference model of ``params`` (a model kind: "quarter", "half" or "full"), on its cosine or random track.
+) -> ReferenceModel | LateralReferenceModel:
+    """The reference model of ``params``: a vertical kind ("quarter", "half", "full") on its cosine or random
+    track, or a lateral one ("wheelset", "bogie", docs/model.md §7) on straight, perfect track.
 
     Parameters
     ----------
     params : WagonParameters
-    model : {"quarter", "half"}
+    model : {"quarter", "half", "full", "wheelset", "bogie"}
     kinematics : {"paper", "exact"} or None
         ``None`` means the default, ``"paper"`` (the paper's small-angle matrices).
     solver : SolverSettings or None
         ``None`` means ``SolverSettings()``: compiled RK4 with ``max_step_s = 1e-4`` s
         (accuracy: ``reference_ode.model`` module docstring).
     """
+    if model in LATERAL_KINDS:
+        return LateralReferenceModel(params=params, model=model, kinematics=kinematics or "paper",
+                                     solver=solver if solver is not None else SolverSettings())
     return ReferenceModel(
         params=params,
         model=model,
@@ -44,4 +50,5 @@ def build_model(
     )
 
 
-__all__ = ["Matrices", "NewtonResult", "ReferenceModel", "Topology", "assemble", "build_model", "newton", "topology"]
+__all__ = ["LateralReferenceModel", "Matrices", "NewtonResult", "ReferenceModel", "Topology", "assemble", "build_model",
+           "newton", "topology"]

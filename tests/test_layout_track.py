@@ -46,13 +46,19 @@ def test_names_and_counts_derive_from_the_layout_as_docs_model_1_3(kind):
     assert n_wheels(kind) == lay.n_wheels == DOC_WHEELS[kind]
     assert contact_names(kind) == tuple(f"contact{i}" for i in range(1, DOC_WHEELS[kind] + 1))
     assert state_names(kind)[lay.n_dof :] == tuple(f"{n}_dot" for n in DOC_NAMES[kind])
-    assert MODEL_KINDS == ("quarter", "half", "full")
+    assert MODEL_KINDS == ("quarter", "half", "full", "wheelset", "bogie")
 
 
 def test_names_do_not_depend_on_parameter_values():
+    """Every preset builds every kind of its family (vertical without ``[lateral]``, lateral with it) with the same
+    names, and the other family's kinds refuse it by naming the section."""
     for name in preset_names():
         p = load_preset(name)
         for kind in MODEL_KINDS:
+            if (kind in wl.LATERAL_KINDS) != (p.lateral is not None):
+                with pytest.raises(ValueError, match=r"^lateral: "):
+                    wl.layout(p, kind)
+                continue
             lay = wl.layout(p, kind)
             assert (lay.dof_names, lay.contact_names) == (dof_names(kind), contact_names(kind)), (name, kind)
 

@@ -32,7 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
-from wagon.parameters import WagonParameters, load_preset
+from wagon.parameters import Lateral, WagonParameters, load_preset
 from wagon.random_track import RAILS, Rail
 
 Coordinate = Literal["x", "y", "z", "roll", "pitch", "yaw"]
@@ -51,8 +51,11 @@ Direction = Literal["vertical", "lateral", "longitudinal"]
 DIRECTIONS: tuple[str, ...] = ("vertical", "lateral", "longitudinal")
 
 #: Contact laws (docs/model.md §3.2): the normal law between wheel and rail, and the tangential one (creep).
-NORMAL_LAWS: tuple[str, ...] = ("hertz",)
-TANGENTIAL_LAWS: tuple[str, ...] = ("none",)
+#: ``"hertz"`` with loss of contact (§3.2); ``"constant-load"`` carries the wheel load ``N0`` whatever the motion
+#: (the lateral kinds' knife-edge rails, §7.2). ``"creep"`` is Kalker's linear creep with Vermeulen-Johnson
+#: saturation (§7.3).
+NORMAL_LAWS: tuple[str, ...] = ("hertz", "constant-load")
+TANGENTIAL_LAWS: tuple[str, ...] = ("none", "creep")
 
 
 @dataclass(frozen=True)
@@ -287,6 +290,26 @@ class Contact:
 
 
 @dataclass(frozen=True)
+class Flange:
+    """A wheelset's flange contact (docs/model.md §7.3): a dead-band lateral spring at the wheelset's centre.
+
+    Its force on the wheelset is ``-k0 (y - delta)`` for ``y > delta``, ``-k0 (y + delta)`` for ``y < -delta`` and
+    0 between, ``y`` the wheelset's lateral displacement; no yaw moment, no damping.
+    """
+
+    name: str
+    wheelset: str
+    stiffness_n_per_m: float
+    clearance_m: float
+
+    def __post_init__(self) -> None:
+        if not _check_finite(f"flange {self.name}: stiffness_n_per_m", self.stiffness_n_per_m) >= 0.0:
+            raise ValueError(f"flange {self.name}: stiffness_n_per_m expected >= 0, got {self.stiffness_n_per_m!r}")
+        if not _check_finite(f"flange {self.name}: clearance_m", self.clearance_m) > 0.0:
+            raise ValueError(f"flange {self.name}: clearance_m expected > 0, got {self.clearance_m!r}")
+
+
+@dataclass(frozen=True)
 class Observables:
     """The state names the analyses read a wagon by (docs/analyses.md), declared by its layout.
 
@@ -316,9 +339,10 @@ class Layout:
     bodies: tuple[LayoutBody, ...]
     suspensions: tuple[Suspension, ...]
     contacts: tuple[Contact, ...]
+    flanges: tuple[Flange, ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("bodies", "suspensions", "contacts"):
+        for name in ("bodies", "suspensions", "contacts", "flanges"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
         names = [b.name for b in self.bodies]
         if not names or len(set(names)) != len(names):
@@ -328,7 +352,11 @@ class Layout:
             for point in (sus.upper, sus.lower):
                 if point.body is not None and point.body not in by_name:
                     raise ValueError(f"layout {self.kind}: suspension {sus.name} names unknown body {point.body!r}")
-        for group in ("suspensions", "contacts"):
+        for f in self.flanges:
+            body = by_name.get(f.wheelset)
+            if body is None or body.role != "wheelset" or "y" not in body.coordinates:
+                raise ValueError(f"layout {self.kind}: flange {f.name} expected on a wheelset in y, got {f.wheelset!r}")
+        for group in ("suspensions", "contacts", "flanges"):
             items = [x.name for x in getattr(self, group)]
             if len(set(items)) != len(items):
                 raise ValueError(f"layout {self.kind}: expected {group} with distinct names, got {items}")
@@ -392,13 +420,13 @@ class Layout:
 
     @property
     def weighted(self) -> bool:
-        """Whether gravity acts along its bodies' motion: in 3D, and in a plane that has weight (the vertical)."""
-        plane = self.plane
-        return plane is None or plane.gravity
+        """Whether gravity acts along its bodies' motion: when a body moves vertically (``z``); a layout in the
+        horizontal plane (the lateral kinds, a toy in ``y`` and yaw) has no weight to carry."""
+        return any("z" in b.coordinates for b in self.bodies)
 
     def check_supported(self, engine: str, *, coordinates: tuple[str, ...], planar: bool = False,
                         directions: tuple[str, ...] = ("vertical",), normal_laws: tuple[str, ...] = ("hertz",),
-                        tangential_laws: tuple[str, ...] = ("none",)) -> None:
+                        tangential_laws: tuple[str, ...] = ("none",), flanges: bool = False) -> None:
         """``ValueError`` naming the first thing of this layout that ``engine``'s builder does not build.
 
         ``coordinates``, ``directions`` and the laws are what the builder supports; ``planar`` says it builds
@@ -419,6 +447,9 @@ class Layout:
                 raise ValueError(f"model: {engine} supports contacts with normal laws {normal_laws} and tangential "
                                  f"laws {tangential_laws}; the {self.kind} layout's {c.name} has {c.normal_law!r} and "
                                  f"{c.tangential_law!r}")
+        if self.flanges and not flanges:
+            raise ValueError(f"model: {engine} builds no flange contact; the {self.kind} layout has "
+                             f"{self.flanges[0].name}")
         if planar and not self.is_planar:
             raise ValueError(f"model: {engine} is planar; the {self.kind} layout lies in no plane of "
                              f"{tuple(p.name for p in PLANES)} (lateral points, wheel pairs, or bodies or "
@@ -548,6 +579,85 @@ def full_layout(params: WagonParameters) -> Layout:
     return Layout("full", tuple(bodies), tuple(suspensions), tuple(contacts))
 
 
+# -- the lateral kinds (docs/model.md §7) -------------------------------------------------------
+
+
+def _lateral(params: WagonParameters, kind: str) -> Lateral:
+    """The ``[lateral]`` section a lateral kind is built from; ``ValueError`` naming it when absent."""
+    if params.lateral is None:
+        raise ValueError(f"lateral: the {kind} model needs a [lateral] section (e.g. preset cooperrider), the "
+                         f"parameter set {params.name!r} has none")
+    return params.lateral
+
+
+def _cartesian(name: str, upper: Point, lower: Point, lon: tuple[float, float],
+               lat: tuple[float, float]) -> tuple[Suspension, Suspension]:
+    """A Cartesian spring-damper between two points (docs/model.md §7.5): one element per direction in the
+    horizontal plane, ``lon`` and ``lat`` each ``(stiffness, damping)``."""
+    return (Suspension(f"{name}_longitudinal", upper, lower, *lon, direction="longitudinal"),
+            Suspension(f"{name}_lateral", upper, lower, *lat, direction="lateral"))
+
+
+def _wheelset_parts(lat: Lateral, name: str, s_m: float, frame: str | None, frame_s_m: float, offset_m: float
+                    ) -> tuple[LayoutBody, list[Suspension], list[Contact], Flange]:
+    """One wheelset at ``s_m`` (rearward) in ``(y, yaw)``: its two axlebox elements to ``frame`` (a body, or the
+    moving frame for ``None``) at ``frame_s_m`` on it, its two creep contacts at ``(0, +-l)`` and its flange."""
+    body = LayoutBody(name, "wheelset", ("y", "yaw"), s_m, lat.wheelset_mass_kg,
+                      yaw_inertia_kg_m2=lat.wheelset_yaw_inertia_kg_m2)
+    d = lat.primary_semi_spacing_m
+    lon = (lat.primary_longitudinal_stiffness_n_per_m, lat.primary_longitudinal_damping_n_s_per_m)
+    side_lat = (0.5 * lat.primary_lateral_stiffness_n_per_m, 0.5 * lat.primary_lateral_damping_n_s_per_m)
+    suspensions: list[Suspension] = []
+    contacts: list[Contact] = []
+    number = name.removeprefix("wheelset")
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        lower = Point(frame, frame_s_m, sign * d) if frame is not None else Point(None, frame_s_m, sign * d)
+        suspensions.extend(_cartesian(f"primary{number}_{side}", Point(name, 0.0, sign * d), lower, lon, side_lat))
+        contacts.append(Contact(f"contact{number}_{side}", name, Point(name, 0.0, sign * lat.contact_half_gauge_m),
+                                side, offset_m, normal_law="constant-load", tangential_law="creep"))
+    flange = Flange(f"flange{number}", name, lat.flange_stiffness_n_per_m, lat.flange_clearance_m)
+    return body, suspensions, contacts, flange
+
+
+def wheelset_layout(params: WagonParameters) -> Layout:
+    """One wheelset (2 DOF, docs/model.md §7.1): ``wheelset1`` in ``(y, yaw)`` on its primary suspension to the
+    moving frame's points ``(0, +-d_p)``, with two creep contacts and a flange."""
+    body, suspensions, contacts, flange = _wheelset_parts(_lateral(params, "wheelset"), "wheelset1", 0.0, None,
+                                                          0.0, 0.0)
+    return Layout("wheelset", (body,), tuple(suspensions), tuple(contacts), (flange,))
+
+
+def bogie_layout(params: WagonParameters) -> Layout:
+    """A Cooperrider-type bogie (6 DOF, docs/model.md §7.1): ``wheelset1`` leading at ``e = +a`` and ``wheelset2``
+    at ``-a`` (``s = -a, +a`` rearward), then the frame ``bogie`` at the origin, all in ``(y, yaw)``.
+
+    Each wheelset's axlebox elements join its points ``(0, +-d_p)`` to the frame's ``(e_j, +-d_p)``; the secondary
+    elements join the frame's ``(0, +-d_s)`` to the car body's points above the bogie centre, fixed in the moving
+    frame (the car body has no motion of its own).
+    """
+    lat = _lateral(params, "bogie")
+    a = lat.semi_wheelbase_m
+    bodies: list[LayoutBody] = []
+    suspensions: list[Suspension] = []
+    contacts: list[Contact] = []
+    flanges: list[Flange] = []
+    for name, s_m, offset in (("wheelset1", -a, 0.0), ("wheelset2", a, 2.0 * a)):
+        body, sus, con, flange = _wheelset_parts(lat, name, s_m, "bogie", s_m, offset)
+        bodies.append(body)
+        suspensions.extend(sus)
+        contacts.extend(con)
+        flanges.append(flange)
+    bodies.append(LayoutBody("bogie", "bogie", ("y", "yaw"), 0.0, lat.bogie_mass_kg,
+                             yaw_inertia_kg_m2=lat.bogie_yaw_inertia_kg_m2))
+    d = lat.secondary_semi_spacing_m
+    lon = (lat.secondary_longitudinal_stiffness_n_per_m, lat.secondary_longitudinal_damping_n_s_per_m)
+    side_lat = (0.5 * lat.secondary_lateral_stiffness_n_per_m, 0.5 * lat.secondary_lateral_damping_n_s_per_m)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        suspensions.extend(_cartesian(f"secondary_{side}", Point("bogie", 0.0, sign * d), Point(None, 0.0, sign * d),
+                                      lon, side_lat))
+    return Layout("bogie", tuple(bodies), tuple(suspensions), tuple(contacts), tuple(flanges))
+
+
 LayoutBuilder = Callable[[WagonParameters], Layout]
 
 #: The model kinds, each with its one layout builder: registering a kind is one entry here.
@@ -555,7 +665,16 @@ LAYOUT_BUILDERS: dict[str, LayoutBuilder] = {
     "quarter": quarter_layout,
     "half": half_layout,
     "full": full_layout,
+    "wheelset": wheelset_layout,
+    "bogie": bogie_layout,
 }
+
+#: The kinds of lateral dynamics (docs/model.md §7): built from the ``[lateral]`` section, which the others refuse.
+LATERAL_KINDS: tuple[str, ...] = ("wheelset", "bogie")
+
+#: The preset a kind's names and counts are read from when they cannot depend on values (:func:`kind_layout`):
+#: a lateral kind needs a ``[lateral]`` section, which the default preset has not.
+NAMING_PRESETS: dict[str, str] = {"wheelset": "cooperrider-wheelset", "bogie": "cooperrider"}
 
 #: The model kinds every engine may build (engines list theirs in comparison.pipeline.registry).
 MODEL_KINDS: tuple[str, ...] = tuple(LAYOUT_BUILDERS)
@@ -577,19 +696,22 @@ def layout(params: WagonParameters, kind: str) -> Layout:
         builder = LAYOUT_BUILDERS[kind]
     except (KeyError, TypeError):
         raise ValueError(f"model: expected one of {tuple(LAYOUT_BUILDERS)}, got {kind!r}") from None
+    if params.lateral is not None and kind not in LATERAL_KINDS:
+        raise ValueError(f"lateral: the {kind} model has no lateral dynamics and refuses a [lateral] section (read by "
+                         f"{' and '.join(LATERAL_KINDS)} only); parameter set {params.name!r} has one")
     built = builder(params)
     if built.kind != kind:
         raise ValueError(f"model: the builder of {kind!r} returned a layout of kind {built.kind!r}")
     return built
 
 
-@functools.lru_cache(maxsize=1)
-def _naming_parameters() -> WagonParameters:
+@functools.cache
+def _naming_parameters(preset: str) -> WagonParameters:
     """The parameter set names and counts are read from: they depend on the structure, never on values."""
-    return load_preset()
+    return load_preset(preset)
 
 
 def kind_layout(kind: str) -> Layout:
-    """The layout of ``kind`` built from the default preset: for what does not depend on parameter values
-    (state and contact names, ``n_dof``, ``n_wheels``)."""
-    return layout(_naming_parameters(), kind)
+    """The layout of ``kind`` built from its naming preset (:data:`NAMING_PRESETS`, else the default one): for
+    what does not depend on parameter values (state and contact names, ``n_dof``, ``n_wheels``)."""
+    return layout(_naming_parameters(NAMING_PRESETS.get(kind, "paper")), kind)

@@ -146,7 +146,8 @@ class Trajectory:
     y : ndarray, shape (n, 2 n_dof)
         States ``[q, q_dot]`` in SI (m, rad, m/s, rad/s), positive downward.
     contact_forces : ndarray, shape (n, n_wheels)
-        Wheel-rail forces [N], >= 0.
+        Wheel-rail forces [N]: a vertical kind's normal forces (>= 0); a lateral kind's lateral creep forces
+        ``F_y`` (track axes, to the left; docs/model.md §7.3).
     accelerations : ndarray, shape (n, n_dof)
         ``q''`` at each sample [m/s^2, rad/s^2]: the engine's own equations of motion evaluated at the
         sampled state and time (not a difference of samples), as ride criteria need them.
@@ -434,6 +435,44 @@ class TangentModel(Model, Protocol):
     ) -> TangentFlow: ...
 
 
+@runtime_checkable
+class AutonomousModel(Model, Protocol):
+    """A model without forcing at constant speed (the lateral kinds on straight, perfect track, docs/model.md §7).
+
+    Its state derivative depends on the state and the speed only, so a time origin means nothing and a periodic
+    motion's period is an unknown (docs/analyses.md §11). Rules beyond :class:`Model`'s (the conformance test
+    checks each one):
+
+    A1. ``equilibrium(speed_m_s)`` is the steady state, shape ``(2 n_dof,)``, whose vector field vanishes at that
+        speed (for a wheelset on straight track: centred running, ``y = psi = 0``).
+    A2. ``vector_field(y, speed_m_s)`` is ``dy/dt`` at one state, shape ``(2 n_dof,)``, SI units: the right-hand
+        side that ``flow`` integrates.
+    A3. ``flow`` and ``simulate`` give the same states whatever ``t0`` (autonomy).
+    A4. ``simulate_ramp(y0, t_eval, speed_m_s, deceleration_m_s2)`` integrates from ``y0`` at ``t_eval[0]`` with
+        the speed ``V(t) = speed_m_s - deceleration_m_s2 (t - t_eval[0])`` in the force laws (the bodies' own
+        motion is in the moving frame; the speed enters the contact law only). A speed that would fall below the
+        model's lowest accepted one before ``t_eval[-1]`` is a ``ValueError`` before anything is integrated.
+    """
+
+    def equilibrium(self, speed_m_s: float) -> np.ndarray: ...
+
+    def vector_field(self, y: np.ndarray, speed_m_s: float) -> np.ndarray: ...
+
+    def simulate_ramp(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float,
+                      deceleration_m_s2: float) -> Trajectory: ...
+
+
+@runtime_checkable
+class JacobianModel(AutonomousModel, Protocol):
+    """An autonomous model that also gives the exact Jacobian of its vector field.
+
+    ``vector_field_jacobian(y, speed_m_s)`` is ``d vector_field / d y``, shape ``(2 n_dof, 2 n_dof)``; an analysis
+    uses it instead of finite differences (eigenvalues of the equilibrium, the shooting's period column).
+    """
+
+    def vector_field_jacobian(self, y: np.ndarray, speed_m_s: float) -> np.ndarray: ...
+
+
 #: Speeds the study accepts [km/h], in the command line and the Python API alike. The cost of every analysis
 #: grows as the forcing period T = d / V (its steps per period at the fixed 1e-4 s step): at 1 km/h, T = 38.9 s
 #: for the paper's d = 10.8 m, 389 000 steps per period, so the default Lyapunov run (1200 periods) takes minutes,
@@ -442,20 +481,23 @@ class TangentModel(Model, Protocol):
 #: below the integrators' step: an "orbit" found there is no motion).
 MIN_SPEED_KMH = 1.0
 MAX_SPEED_KMH = 500.0
+#: The lateral kinds' upper bound [km/h] (200 m/s, docs/model.md §7): a single wheelset held as stiffly as the
+#: cooperrider preset's hunts only far above any running speed, and its critical speed must be inside the range.
+MAX_LATERAL_SPEED_KMH = 720.0
 
 
-def check_speed(speed_m_s: float) -> float:
-    """Validate a train speed [m/s], in [MIN_SPEED_KMH, MAX_SPEED_KMH]; raise ``ValueError`` naming the field."""
+def check_speed(speed_m_s: float, max_kmh: float = MAX_SPEED_KMH) -> float:
+    """Validate a train speed [m/s], in [MIN_SPEED_KMH, ``max_kmh``]; raise ``ValueError`` naming the field."""
     try:
         speed = float(speed_m_s)
     except (TypeError, ValueError):
         raise ValueError(f"speed: expected a speed in m/s, got {speed_m_s!r}") from None
     if not (np.isfinite(speed) and speed > 0.0):
         raise ValueError(f"speed: expected a positive finite speed, got {speed_m_s!r} m/s")
-    low, high = kmh_to_m_s(MIN_SPEED_KMH), kmh_to_m_s(MAX_SPEED_KMH)
+    low, high = kmh_to_m_s(MIN_SPEED_KMH), kmh_to_m_s(max_kmh)
     if not low <= speed <= high:
         raise ValueError(
-            f"speed: expected a speed in [{low:.4g}, {high:.4g}] m/s ({MIN_SPEED_KMH:g}-{MAX_SPEED_KMH:g} km/h), "
+            f"speed: expected a speed in [{low:.4g}, {high:.4g}] m/s ({MIN_SPEED_KMH:g}-{max_kmh:g} km/h), "
             f"got {speed_m_s!r} m/s"
         )
     return speed

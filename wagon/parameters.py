@@ -22,6 +22,13 @@ Preset schema (``wagon/presets/*.toml``)::
                   band_min_wavelength_m, band_max_wavelength_m, seed   (random track: wagon/random_track.py)
     [environment] gravity_m_per_s2
     [unused]      rail_mass_kg_per_m, sleeper_spacing_m, sleeper_width_m, half_sleeper_mass_kg
+    [lateral]     (optional; required by model = "wheelset" | "bogie" and refused by the others, docs/model.md §7)
+                  wheelset_mass_kg, wheelset_yaw_inertia_kg_m2, bogie_mass_kg, bogie_yaw_inertia_kg_m2,
+                  rolling_radius_m, contact_half_gauge_m, conicity, semi_wheelbase_m, primary_semi_spacing_m,
+                  primary_{lateral,longitudinal}_{stiffness_n_per_m,damping_n_s_per_m}, secondary_semi_spacing_m,
+                  secondary_{lateral,longitudinal}_{stiffness_n_per_m,damping_n_s_per_m},
+                  longitudinal_creep_coefficient_n, lateral_creep_coefficient_n, friction_coefficient,
+                  wheel_load_n, flange_stiffness_n_per_m, flange_clearance_m
 
 Symbols (Yang, Wang & Zhao 2022, Table 1 and Eqs. (1)-(9)): m1, J1 car body;
 m2, J2 bogie frame; m3.. wheelsets; k2, c2 primary; k1, c1 secondary; l, L
@@ -281,6 +288,66 @@ class Unused:
             object.__setattr__(self, f.name, _non_negative(f"{section}.{f.name}", getattr(self, f.name), "SI"))
 
 
+@dataclass(frozen=True)
+class Lateral:
+    """The lateral kinds' wheelsets, bogie frame, suspensions and wheel-rail contact (docs/model.md §7).
+
+    Read by ``model = "wheelset" | "bogie"`` only, which require it; the vertical kinds refuse a parameter set that
+    has it (:func:`wagon.layout.layout`). Symbols of docs/model.md §7: ``m_w, I_w`` a wheelset, ``m_b, I_b`` the
+    bogie frame, ``r0`` the centred rolling radius, ``l`` the contact points' half gauge, ``lambda`` the conicity,
+    ``a`` the semi-wheelbase; per wheelset the primary lateral ``k_py, c_py`` and per axlebox the longitudinal
+    ``k_px, c_px`` at ``+-d_p``; the secondary lateral ``k_sy, c_sy`` (both sides together) and longitudinal ``k_sx,
+    c_sx`` per side at ``+-d_s``; Kalker's coefficients ``f11, f22``, the friction coefficient ``mu`` and the wheel
+    load ``N0``; the flange's stiffness ``k0`` and clearance ``delta``.
+    """
+
+    wheelset_mass_kg: float
+    wheelset_yaw_inertia_kg_m2: float
+    bogie_mass_kg: float
+    bogie_yaw_inertia_kg_m2: float
+    rolling_radius_m: float
+    contact_half_gauge_m: float
+    conicity: float
+    semi_wheelbase_m: float
+    primary_semi_spacing_m: float
+    primary_lateral_stiffness_n_per_m: float
+    primary_lateral_damping_n_s_per_m: float
+    primary_longitudinal_stiffness_n_per_m: float
+    primary_longitudinal_damping_n_s_per_m: float
+    secondary_semi_spacing_m: float
+    secondary_lateral_stiffness_n_per_m: float
+    secondary_lateral_damping_n_s_per_m: float
+    secondary_longitudinal_stiffness_n_per_m: float
+    secondary_longitudinal_damping_n_s_per_m: float
+    longitudinal_creep_coefficient_n: float
+    lateral_creep_coefficient_n: float
+    friction_coefficient: float
+    wheel_load_n: float
+    flange_stiffness_n_per_m: float
+    flange_clearance_m: float
+
+    def _check(self, section: str) -> None:
+        for f in fields(self):
+            key = f.name
+            unit = _unit_of(key)
+            # a suspension or flange may be absent (stiffness or damping 0); a mass, length, coefficient or
+            # load of 0 is no wheelset (division by r0, by the creep force's saturation bound mu N0)
+            check = _non_negative if ("stiffness" in key or "damping" in key) else _positive
+            object.__setattr__(self, key, check(f"{section}.{key}", getattr(self, key), unit))
+
+
+def _unit_of(key: str) -> str:
+    """The unit a key's name ends in (docs/model.md §4.1: SI units in every key name)."""
+    for suffix, unit in (("_n_s_per_m", "N s/m"), ("_n_per_m", "N/m"), ("_kg_m2", "kg m^2"), ("_kg", "kg"),
+                         ("_m", "m"), ("_n", "N")):
+        if key.endswith(suffix):
+            return unit
+    return "-"
+
+
+#: Sections a parameter set may lack: absent, the field is ``None`` and the TOML has no table.
+OPTIONAL_SECTIONS: dict[str, type] = {"lateral": Lateral}
+
 _SECTIONS: dict[str, type] = {
     "carbody": Body,
     "bogie": Body,
@@ -314,6 +381,7 @@ class WagonParameters:
     unused: Unused
     name: str = "custom"
     description: str = ""
+    lateral: Lateral | None = None
 
     def __post_init__(self) -> None:
         for key in LABEL_KEYS:
@@ -325,6 +393,13 @@ class WagonParameters:
             if not isinstance(value, cls):
                 raise ParameterError(f"{section}: expected a {cls.__name__} section, got {type(value).__name__}")
             value._check(section)
+        for section, cls in OPTIONAL_SECTIONS.items():
+            value = getattr(self, section)
+            if value is not None:
+                if not isinstance(value, cls):
+                    raise ParameterError(f"{section}: expected a {cls.__name__} section or None, got "
+                                         f"{type(value).__name__}")
+                value._check(section)
 
     # -- derived quantities (SI) -------------------------------------------------
     @property
@@ -360,12 +435,17 @@ class WagonParameters:
 
         Two parameter sets with equal physics dicts are the same wagon, whatever they are called.
         """
-        return {section: dataclasses.asdict(getattr(self, section)) for section in _SECTIONS}
+        return {section: dataclasses.asdict(getattr(self, section)) for section in self._present_sections()}
+
+    def _present_sections(self) -> tuple[str, ...]:
+        """The required sections, then the optional ones this set has (an absent one is no key at all, so a
+        vertical wagon's physics, and every key hashed from it, is what it was before the optional sections)."""
+        return (*_SECTIONS, *(s for s in OPTIONAL_SECTIONS if getattr(self, s) is not None))
 
     def to_toml(self) -> str:
         """The resolved parameters as a self-contained TOML preset."""
         lines = [f"name = {_toml_value(self.name)}", f"description = {_toml_value(self.description)}"]
-        for section in _SECTIONS:
+        for section in self._present_sections():
             lines.append("")
             lines.append(f"[{section}]")
             for key, value in dataclasses.asdict(getattr(self, section)).items():
@@ -402,9 +482,10 @@ def _split_key(dotted: str) -> tuple[str, str]:
     if dotted.count(".") != 1:
         raise ParameterError(f"{dotted!r}: expected a key of the form section.key, e.g. carbody.mass_kg")
     section, key = dotted.split(".")
-    if section not in _SECTIONS:
-        raise ParameterError(f"{dotted}: unknown section {section!r}{_suggest(section, list(_SECTIONS))}")
-    names = [f.name for f in fields(_SECTIONS[section])]
+    every = _SECTIONS | OPTIONAL_SECTIONS
+    if section not in every:
+        raise ParameterError(f"{dotted}: unknown section {section!r}{_suggest(section, list(every))}")
+    names = [f.name for f in fields(every[section])]
     if key not in names:
         raise ParameterError(f"{dotted}: unknown key {key!r}{_suggest(key, names)}")
     return section, key
@@ -415,13 +496,15 @@ def from_dict(data: Mapping[str, Any], name: str = "custom") -> WagonParameters:
 
     Unknown sections or keys, and missing ones, are errors naming the field.
     """
-    allowed_top = set(_SECTIONS) | {"name", "description", "extends"}
+    allowed_top = set(_SECTIONS) | set(OPTIONAL_SECTIONS) | {"name", "description", "extends"}
     for top in data:
         if top not in allowed_top:
             raise ParameterError(f"{top}: unknown section{_suggest(top, sorted(allowed_top))}")
     sections: dict[str, Any] = {}
-    for section, cls in _SECTIONS.items():
+    for section, cls in (_SECTIONS | OPTIONAL_SECTIONS).items():
         table = data.get(section)
+        if section in OPTIONAL_SECTIONS and table is None:
+            continue
         if not isinstance(table, Mapping):
             raise ParameterError(f"{section}: missing section (expected a [{section}] table)")
         names = [f.name for f in fields(cls)]
@@ -563,9 +646,11 @@ def resolve_parameters(
 
 __all__ = [
     "LABEL_KEYS",
+    "OPTIONAL_SECTIONS",
     "Body",
     "Environment",
     "Geometry",
+    "Lateral",
     "ParameterError",
     "Suspension",
     "TRACK_KINDS",

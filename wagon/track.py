@@ -137,6 +137,29 @@ def require_period(track: Track, speed_m_s: float) -> float:
 
 
 @dataclass(frozen=True)
+class PerfectTrack:
+    """Straight track without irregularity: no forcing (the lateral kinds, docs/model.md §7), so no period either.
+
+    A forced analysis refuses it by name (:func:`require_period`); the autonomous ones of docs/analyses.md §11 are
+    the ones that apply.
+    """
+
+    n_wheels: int
+    kind: str = "perfect"
+
+    def period(self, speed_m_s: float) -> float | None:
+        _check_speed(speed_m_s)
+        return None
+
+    def periodic_from_s(self, speed_m_s: float) -> float | None:
+        _check_speed(speed_m_s)
+        return None
+
+    def wheel_eta(self, t_s: float, speed_m_s: float) -> np.ndarray:
+        return np.zeros(self.n_wheels)
+
+
+@dataclass(frozen=True)
 class CosineRail:
     """One rail with the cosine dip (module docstring): depth ``a`` >= 0, wavelength ``d`` > 0, start >= 0 [m]."""
 
