@@ -8,20 +8,39 @@ import numpy as np
 import pytest
 
 from comparison.pipeline.registry import ENGINES, build_model
-from wagon.model import Model, SolverSettings, Status, n_wheels, state_names
-from wagon.parameters import load_preset
+from wagon.layout import NAMING_PRESETS
+from wagon.model import AutonomousModel, LinearModes, Model, SolverSettings, Status, n_wheels, state_names
+from wagon.parameters import WagonParameters, load_preset
 
 CASES = [(e, m, k) for e, spec in ENGINES.items() for m in spec.models for k in spec.kinematics]
 #: The full wagon's cases (17 DOF; Exudyn's kinematic trees cost about 14 half wagons a step) run in the
 #: integration tier; the quarter and half cases check every rule in the default run.
 TIERED_CASES = [pytest.param(c, marks=pytest.mark.integration) if c[1] == "full" else c for c in CASES]
-SPEED = 100 / 3.6  # m/s, the paper's headline speed
+SPEED = 100 / 3.6  # m/s, the paper's headline speed (below the lateral presets' critical speeds: centred running
+# is stable there)
+
+
+def _params(model: str) -> WagonParameters:
+    """The preset a kind is checked with: the paper's wagon, or a lateral kind's own (it needs ``[lateral]``)."""
+    return load_preset(NAMING_PRESETS.get(model, "paper"))
+
+
+def _modes(model: Model) -> LinearModes:
+    """A model's linear modes: about static equilibrium, or, for an autonomous one (its linearisation depends on the
+    speed), about its steady motion at :data:`SPEED`."""
+    return model.linear_modes_at(SPEED) if isinstance(model, AutonomousModel) else model.linear_modes()
+
+
+def _unforced(model: Model) -> bool:
+    """Nothing forces the model from its static state: no wheel on an irregularity (a toy without wheels, or a
+    lateral kind on perfect track)."""
+    return not model.n_wheels or model.track.period(SPEED) is None
 
 
 @pytest.fixture(scope="module", params=TIERED_CASES, ids=lambda c: "-".join(c))
 def case(request):
     engine, model, kin = request.param
-    return build_model(engine, load_preset("paper"), model, kinematics=kin)
+    return build_model(engine, _params(model), model, kinematics=kin)
 
 
 def test_rule_1_names_and_shapes(case):
@@ -37,23 +56,27 @@ def test_rule_2_static_equilibrium(case):
     assert eq.residual < 1e-9
     assert eq.q.shape == (case.n_dof,) and eq.contact_forces.shape == (case.n_wheels,)
     if case.n_wheels:
-        # every wheel loaded, displacements downward (gravity positive down)
+        # every wheel loaded (by the weight, or a lateral kind's constant wheel load)
         assert np.all(eq.contact_forces > 0.0)
-        assert eq.q[0] > 0.0
-    elif case.layout.plane is not None and not case.layout.plane.gravity:
-        # no wheel and no weight: the spring-dampers rest unstressed, at the reference
+    if case.layout.weighted:
+        assert eq.q[0] > 0.0  # displacements downward (gravity positive down)
+    else:
+        # no weight (the horizontal plane): the spring-dampers rest unstressed, at the reference
         np.testing.assert_array_equal(eq.q, 0.0)
 
 
 def test_rule_3_linear_modes_sorted(case):
-    modes = case.linear_modes()
+    modes = _modes(case)
     assert modes.frequencies_hz.shape == (case.n_dof,)
     assert np.all(np.diff(modes.frequencies_hz) >= 0.0)
-    assert np.all((modes.damping_ratios > 0.0) & (modes.damping_ratios < 1.0))
+    # creep damps a lateral kind's modes like 1 / V: some are overdamped (real eigenvalues, zeta = 1) at low speed
+    overdamped_allowed = isinstance(case, AutonomousModel)
+    assert np.all((modes.damping_ratios > 0.0)
+                  & ((modes.damping_ratios <= 1.0) if overdamped_allowed else (modes.damping_ratios < 1.0)))
 
 
 def test_rule_4_simulate_hits_t_eval_and_is_pure(case):
-    y0 = case.static_equilibrium().state()
+    y0 = _start(case)
     t_eval = np.array([0.0, 0.0137, 0.1, 0.2503, 0.4])
     a = case.simulate(y0, t_eval, SPEED)
     b = case.simulate(y0, t_eval, SPEED)
@@ -63,13 +86,14 @@ def test_rule_4_simulate_hits_t_eval_and_is_pure(case):
     assert a.contact_forces.shape == (t_eval.size, case.n_wheels)
     np.testing.assert_array_equal(a.y, b.y)  # rule 4/8: no hidden state between calls
     np.testing.assert_allclose(a.y[0], y0, rtol=0, atol=1e-14)
-    assert np.all(a.contact_forces >= 0.0)
+    if case.layout.weighted:
+        assert np.all(a.contact_forces >= 0.0)  # normal forces (a lateral kind's are creep forces, of either sign)
 
 
 def test_rule_4_flat_track_keeps_static_state(case):
     flat = build_model(
         case.engine,
-        load_preset("paper").replace({"track.irregularity_depth_m": 0.0}),
+        _params(case.model).replace({"track.irregularity_depth_m": 0.0}),
         case.model,
         kinematics=case.kinematics,
     )
@@ -119,13 +143,15 @@ ACCEL_MAX_STEP_S = 1.0e-5
 def _fine(case) -> Model:
     """``case`` with its engine's default integrator at :data:`ACCEL_MAX_STEP_S`."""
     method = ENGINES[case.engine].methods[0]
-    return build_model(case.engine, load_preset("paper"), case.model, kinematics=case.kinematics,
+    return build_model(case.engine, _params(case.model), case.model, kinematics=case.kinematics,
                        solver=SolverSettings(method=method, max_step_s=ACCEL_MAX_STEP_S))
 
 
 def _accel_window(model) -> np.ndarray:
-    """201 samples ``ACCEL_DT_S`` apart, once every wheel is on the irregularity (the forcing is smooth)."""
-    return model.track.periodic_from_s(SPEED) + 0.05 + ACCEL_DT_S * np.arange(201)
+    """201 samples ``ACCEL_DT_S`` apart, once every wheel is on the irregularity (the forcing is smooth); from 0.05 s
+    on a track that does not force."""
+    on = model.track.periodic_from_s(SPEED)
+    return (0.0 if on is None else on) + 0.05 + ACCEL_DT_S * np.arange(201)
 
 
 #: Velocity given to every coordinate of a model the track does not force (no wheel) [m/s, rad/s], so it moves.
@@ -133,9 +159,9 @@ FREE_VIBRATION_KICK = 1.0e-2
 
 
 def _start(model) -> np.ndarray:
-    """Static equilibrium; a model without wheels, which nothing forces, starts from it with every velocity kicked."""
+    """Static equilibrium; a model that nothing forces (:func:`_unforced`) starts from it with every velocity kicked."""
     y0 = model.static_equilibrium().state()
-    if not model.n_wheels:
+    if _unforced(model):
         y0[model.n_dof:] += FREE_VIBRATION_KICK
     return y0
 
@@ -164,7 +190,7 @@ def test_accelerations_are_the_derivative_of_the_sampled_velocities(case):
     assert np.all((coarse / fine > 3.0) & (coarse / fine < 5.0)), (coarse, fine)
     # ... and it is the difference's own: dt^2 / 6 |a''| <= (w dt)^2 / 6 of the range for motion at the
     # highest natural frequency w (the wheelsets', 2 pi 325 Hz: 7e-3; measured up to 3e-3 in this transient)
-    w_max = 2.0 * np.pi * float(np.max(model.linear_modes().frequencies_hz))
+    w_max = 2.0 * np.pi * float(np.max(_modes(model).frequencies_hz))
     assert np.all(fine < (w_max * ACCEL_DT_S) ** 2 / 6.0), (fine, w_max)
 
 
@@ -187,9 +213,9 @@ def test_engines_agree_on_the_accelerations_of_the_same_run(model, kinematics):
     engines = [e for e, m, k in CASES if (m, k) == (model, kinematics)]
     runs = {}
     for e in engines:
-        m = build_model(e, load_preset("paper"), model, kinematics=kinematics)
+        m = build_model(e, _params(model), model, kinematics=kinematics)
         t = _accel_window(m)
-        runs[e] = m.simulate(m.static_equilibrium().state(), t, SPEED)
+        runs[e] = m.simulate(_start(m), t, SPEED)
         assert runs[e].status is Status.SUCCESS, runs[e].message
     base, *others = engines
     # a coordinate that stays exactly still (the full model's roll on identical rails) has no range: its

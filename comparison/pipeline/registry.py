@@ -160,7 +160,7 @@ ENGINES: dict[str, EngineSpec] = {
         EngineSpec(
             name="reference", label="the reference ODE", factory="reference_ode:build_model",
             source_package="reference_ode",
-            models=("quarter", "half", "full"), kinematics=("paper", "exact"),
+            models=("quarter", "half", "full", "wheelset", "bogie"), kinematics=("paper", "exact"),
             methods=("rk4", "dop853-numba", "dop853"),
             tangent_methods=("rk4",), trajectory_solver=REFERENCE_TRAJECTORY_SOLVER, distributions=("numba",),
         ),
