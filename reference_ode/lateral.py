@@ -169,17 +169,7 @@ class LateralReferenceModel(WagonShape):
         ys = out_y[:n_ok]
         forces = np.empty((n_ok, self.n_wheels))
         accelerations = np.empty((n_ok, self.n_dof))
-        wheel = np.empty((self.n_wheels, 2))
-        n = 2 * self.n_dof
-        rate = np.empty(n)
-        g = np.empty((2, max(int(p[0]), 1)))
-        for k in range(n_ok):
-            pk = p.copy()
-            integrate.set_flags(lateral_kernels.kinks, int(p[0]), t_eval[k], ys[k], pk, g)
-            lateral_kernels.creep_forces(t_eval[k], ys[k], pk, wheel)
-            forces[k] = wheel[:, 1]
-            lateral_kernels.evaluate(t_eval[k], ys[k], pk, rate, np.empty((1, 1)), False)
-            accelerations[k] = rate[self.n_dof:]
+        lateral_kernels.record(t_eval[:n_ok], ys, p, forces, accelerations)
         return Trajectory(t=t_eval[:n_ok].copy(), y=ys, contact_forces=forces, accelerations=accelerations,
                           status=status, state_names=self.state_names, message=message)
 

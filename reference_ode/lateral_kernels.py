@@ -17,11 +17,12 @@ The flange is the one kink (``reference_ode.integrate``): its two surfaces ``y -
 struck), ``-k0 (y + delta)`` (right) or 0, the same law as :func:`wagon.creep.flange_force` on its own side.
 
 The parameter array (packed by :func:`pack`): ``[m, flags (m), header, bodies, elements, wheelsets]`` with
-``m = 2 n_wheelsets`` kinks, the header ``[V0, deceleration, t_ramp, exact, n_dof, n_bodies, n_elements,
-n_wheelsets]`` (the speed ``V(t) = V0 - deceleration (t - t_ramp)``), per body ``[i_y, i_psi, x_c, m, I]``, per
-element ``[i_yA, i_psiA, x_cA, e_A, d_A, i_yB, i_psiB, x_cB, e_B, d_B, lateral, k, c]`` (index -1 for the moving
-frame, whose point is ``(x_cB + e_B, d_B)``), per wheelset ``[i_y, i_psi, r0, l, lambda, f11, f22, mu N0, k0,
-delta, first kink]``.
+``m = 2 n_wheelsets`` kinks; the header ``[V0, deceleration, t_ramp, exact, n_dof, n_bodies, n_elements,
+n_wheelsets]`` (the speed ``V(t) = V0 - deceleration (t - t_ramp)``); per body ``[i_y, i_psi, x_c, m, I]``; per
+element ``[i_yA, i_psiA, x_cA, e_A, d_A, i_yB, i_psiB, x_cB, e_B, d_B, k_x, c_x, k_y, c_y]`` (index -1 for the
+moving frame, whose point is ``(x_cB + e_B, d_B)``; a layout's longitudinal and lateral element between the same
+points are one row, the Cartesian spring-damper they are); per wheelset ``[i_y, i_psi, r0, l, lambda, f11, f22,
+mu N0, k0, delta, first kink]``.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ _creep = numba.njit(cache=True, inline="always")(wheelset_creep)
 
 HEADER = 8
 BODY = 5
-ELEMENT = 13
+ELEMENT = 14
 WHEELSET = 11
 
 
@@ -64,16 +65,23 @@ def pack(layout: Layout, params: WagonParameters, exact: bool) -> np.ndarray:
     for b in layout.bodies:
         inertia = b.yaw_inertia_kg_m2 if "yaw" in b.coordinates else 0.0
         rows += [*map(float, index[b.name]), x_c[b.name], b.mass_kg, inertia]
+    pairs: dict[tuple, list[float]] = {}  # (upper, lower) -> [kx, cx, ky, cy], in layout order
     for sus in layout.suspensions:
         if sus.direction not in ("longitudinal", "lateral"):
             raise ValueError(f"model: the lateral reference builds horizontal spring-dampers only; {sus.name} is "
                              f"{sus.direction}")
-        for point in (sus.upper, sus.lower):
+        laws = pairs.setdefault((sus.upper, sus.lower), [0.0, 0.0, 0.0, 0.0])
+        at = 2 if sus.direction == "lateral" else 0
+        laws[at] += sus.stiffness_n_per_m
+        laws[at + 1] += sus.damping_n_s_per_m
+    rows[1 + m + 6] = float(len(pairs))
+    for (upper, lower), laws in pairs.items():
+        for point in (upper, lower):
             if point.body is None:
                 rows += [-1.0, -1.0, -point.s_m, 0.0, point.y_m]
             else:
                 rows += [*map(float, index[point.body]), x_c[point.body], -point.s_m, point.y_m]
-        rows += [1.0 if sus.direction == "lateral" else 0.0, sus.stiffness_n_per_m, sus.damping_n_s_per_m]
+        rows += laws
     for w, flange in enumerate(layout.flanges):
         iy, ip = index[flange.wheelset]
         rows += [float(iy), float(ip), lat.rolling_radius_m, lat.contact_half_gauge_m, lat.conicity,
@@ -119,7 +127,7 @@ def evaluate(t, y, p, out, J, want_jacobian):
     ne = int(p[h + 6])
     nw = int(p[h + 7])
     n = 2 * nd
-    Q = np.zeros(nd)
+    # the generalized forces accumulate in out[nd:] and are divided by the masses at the end (no scratch array)
     if want_jacobian:
         for i in range(n):
             for j in range(n):
@@ -128,68 +136,56 @@ def evaluate(t, y, p, out, J, want_jacobian):
             J[i, nd + i] = 1.0
     for i in range(nd):
         out[i] = y[nd + i]
+        out[nd + i] = 0.0
     o = h + HEADER + BODY * nb
     for k in range(ne):
         r = o + ELEMENT * k
-        lateral = p[r + 10] > 0.5
-        ux = 0.0 if lateral else 1.0
-        uy = 1.0 if lateral else 0.0
-        stiff = p[r + 11]
-        damp = p[r + 12]
+        kx, cx, ky, cy = p[r + 10], p[r + 11], p[r + 12], p[r + 13]
         ends = ((int(p[r]), int(p[r + 1]), p[r + 2], p[r + 3], p[r + 4], 1.0),
                 (int(p[r + 5]), int(p[r + 6]), p[r + 7], p[r + 8], p[r + 9], -1.0))
         ax, ay, avx, avy, arx, ary, apd = _end(y, nd, ends[0][0], ends[0][1], ends[0][2], ends[0][3], ends[0][4],
                                                exact)
         bx, by, bvx, bvy, brx, bry, bpd = _end(y, nd, ends[1][0], ends[1][1], ends[1][2], ends[1][3], ends[1][4],
                                                exact)
-        delta = (ax - bx) * ux + (ay - by) * uy
-        rate = (avx - bvx) * ux + (avy - bvy) * uy
-        phi = stiff * delta + damp * rate
+        # the force on the upper end A, in track axes; B gets its opposite
+        fx = -(kx * (ax - bx) + cx * (avx - bvx))
+        fy = -(ky * (ay - by) + cy * (avy - bvy))
         for e_ in range(2):
             iy, ip, sgn = ends[e_][0], ends[e_][1], ends[e_][5]
             rx = arx if e_ == 0 else brx
             ry = ary if e_ == 0 else bry
-            # the lever vector dP/dpsi = (-r_y, r_x); the moment of F = -phi u is -phi (lever . u)
-            lever_u = -ry * ux + rx * uy
             if iy >= 0:
-                Q[iy] -= sgn * phi * uy
+                out[nd + iy] += sgn * fy
             if ip >= 0:
-                Q[ip] -= sgn * phi * lever_u
+                out[nd + ip] += sgn * (rx * fy - ry * fx)
         if want_jacobian:
-            # dphi/dx for x over both ends' (y, psi, y_dot, psi_dot)
             for e_ in range(2):
                 iy, ip, sgn = ends[e_][0], ends[e_][1], ends[e_][5]
                 rx = arx if e_ == 0 else brx
                 ry = ary if e_ == 0 else bry
                 pd = apd if e_ == 0 else bpd
-                lever_u = -ry * ux + rx * uy
-                # d(lever . u)/dpsi of the point's own body = -(r . u) (exact; 0 for paper kinematics)
-                r_u = rx * ux + ry * uy
-                dphi_y = sgn * stiff * uy
-                dphi_yd = sgn * damp * uy
-                dphi_psi = sgn * (stiff * lever_u + (-damp * pd * r_u if exact else 0.0))
-                dphi_pd = sgn * damp * lever_u
+                # d(P_x, P_y, V_x, V_y)/d(psi, psi_dot) of this end's point (exact; paper: r unrotated, no psi in V)
+                vx_psi = -pd * rx if exact else 0.0
+                vy_psi = -pd * ry if exact else 0.0
+                # d(fx, fy) / d(y, psi, y_dot, psi_dot) of this end
+                dfx = (0.0, -sgn * (kx * -ry + cx * vx_psi), 0.0, -sgn * cx * -ry)
+                dfy = (-sgn * ky, -sgn * (ky * rx + cy * vy_psi), -sgn * cy, -sgn * cy * rx)
+                cols = (iy, ip, nd + iy if iy >= 0 else -1, nd + ip if ip >= 0 else -1)
                 for f_ in range(2):
                     fy_, fp_, fs = ends[f_][0], ends[f_][1], ends[f_][5]
                     frx = arx if f_ == 0 else brx
                     fry = ary if f_ == 0 else bry
-                    f_lever_u = -fry * ux + frx * uy
-                    if iy >= 0:
+                    for j in range(4):
+                        c = cols[j]
+                        if c < 0:
+                            continue
                         if fy_ >= 0:
-                            J[nd + fy_, iy] -= fs * dphi_y * uy
-                            J[nd + fy_, nd + iy] -= fs * dphi_yd * uy
+                            J[nd + fy_, c] += fs * dfy[j]
                         if fp_ >= 0:
-                            J[nd + fp_, iy] -= fs * dphi_y * f_lever_u
-                            J[nd + fp_, nd + iy] -= fs * dphi_yd * f_lever_u
-                    if ip >= 0:
-                        if fy_ >= 0:
-                            J[nd + fy_, ip] -= fs * dphi_psi * uy
-                            J[nd + fy_, nd + ip] -= fs * dphi_pd * uy
-                        if fp_ >= 0:
-                            J[nd + fp_, ip] -= fs * dphi_psi * f_lever_u
-                            J[nd + fp_, nd + ip] -= fs * dphi_pd * f_lever_u
+                            J[nd + fp_, c] += fs * (frx * dfy[j] - fry * dfx[j])
                 if exact and ip >= 0:
-                    J[nd + ip, ip] -= sgn * phi * (-r_u)
+                    # the moment arm turns with the body: d(r_x fy - r_y fx)/dpsi_own = -r_y fy - r_x fx
+                    J[nd + ip, ip] += sgn * (-ry * fy - rx * fx)
     ow = o + ELEMENT * ne
     for w in range(nw):
         r = ow + WHEELSET * w
@@ -207,8 +203,8 @@ def evaluate(t, y, p, out, J, want_jacobian):
             flange -= k0 * (y[iy] - clearance)
         if right:
             flange -= k0 * (y[iy] + clearance)
-        Q[iy] += res[0] + flange
-        Q[ip] += res[1]
+        out[nd + iy] += res[0] + flange
+        out[nd + ip] += res[1]
         if want_jacobian:
             cols = (iy, ip, nd + iy, nd + ip)
             for j in range(4):
@@ -220,12 +216,12 @@ def evaluate(t, y, p, out, J, want_jacobian):
         iy = int(p[r])
         ip = int(p[r + 1])
         if iy >= 0:
-            out[nd + iy] = Q[iy] / p[r + 3]
+            out[nd + iy] /= p[r + 3]
             if want_jacobian:
                 for j in range(n):
                     J[nd + iy, j] /= p[r + 3]
         if ip >= 0:
-            out[nd + ip] = Q[ip] / p[r + 4]
+            out[nd + ip] /= p[r + 4]
             if want_jacobian:
                 for j in range(n):
                     J[nd + ip, j] /= p[r + 4]
@@ -263,6 +259,29 @@ def creep_forces(t, y, p, out):
 
 
 @numba.njit(cache=True)
+def record(t, ys, p0, forces, accelerations):
+    """Each sample's wheels' lateral creep forces ``F_y`` (k, n_wheels) and accelerations (k, n_dof), from the state
+    alone (each sample's region flags its own side of every kink)."""
+    n = ys.shape[1]
+    nd = n // 2
+    m = int(p0[0])
+    p = p0.copy()
+    g = np.empty((2, max(m, 1)))
+    rate = np.empty(n)
+    wheel = np.empty((forces.shape[1], 2))
+    dummy = np.empty((1, 1))
+    for k in range(ys.shape[0]):
+        if m:
+            kinks_of(t[k], ys[k], p, g[0])
+            for i in range(m):
+                p[1 + i] = 1.0 if g[0, i] > 0.0 else 0.0
+        creep_forces(t[k], ys[k], p, wheel)
+        forces[k, :] = wheel[:, 1]
+        evaluate(t[k], ys[k], p, rate, dummy, False)
+        accelerations[k, :] = rate[nd:]
+
+
+@numba.njit(cache=True)
 def _length(p_ptr):
     """The parameter array's length, read from its header (a compiled field is passed a pointer only)."""
     m = int(numba.carray(p_ptr, 1)[0])
@@ -276,7 +295,7 @@ def rhs(t, y_ptr, p_ptr, out_ptr, n):
     y = numba.carray(y_ptr, n)
     p = numba.carray(p_ptr, _length(p_ptr))
     out = numba.carray(out_ptr, n)
-    evaluate(t, y, p, out, np.empty((1, 1)), False)
+    evaluate(t, y, p, out, numba.carray(out_ptr, (1, 1)), False)  # J unused: no scratch to allocate
 
 
 @numba.cfunc(FIELD_SIGNATURE, cache=True)
@@ -287,17 +306,14 @@ def jacobian(t, y_ptr, p_ptr, out_ptr, n):
     evaluate(t, y, p, np.empty(n), out, True)
 
 
-@numba.cfunc(FIELD_SIGNATURE, cache=True)
-def kinks(t, y_ptr, p_ptr, out_ptr, n):
-    """The flanges' surfaces: ``y_j - delta_j`` (left flange) and ``-y_j - delta_j`` (right), per wheelset."""
-    y = numba.carray(y_ptr, n)
-    p = numba.carray(p_ptr, _length(p_ptr))
+@numba.njit(cache=True)
+def kinks_of(t, y, p, out):
+    """The flanges' surfaces into ``out``: ``y_j - delta_j`` (left flange) and ``-y_j - delta_j`` (right)."""
     m = int(p[0])
     h = 1 + m
     nb = int(p[h + 5])
     ne = int(p[h + 6])
     nw = int(p[h + 7])
-    out = numba.carray(out_ptr, max(m, 1))
     ow = h + HEADER + BODY * nb + ELEMENT * ne
     for w in range(nw):
         r = ow + WHEELSET * w
@@ -305,3 +321,10 @@ def kinks(t, y_ptr, p_ptr, out_ptr, n):
         kink = int(p[r + 10])
         out[kink] = y[iy] - p[r + 9]
         out[kink + 1] = -y[iy] - p[r + 9]
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def kinks(t, y_ptr, p_ptr, out_ptr, n):
+    """:func:`kinks_of` as the integrator's kink function."""
+    p = numba.carray(p_ptr, _length(p_ptr))
+    kinks_of(t, numba.carray(y_ptr, n), p, numba.carray(out_ptr, max(int(p[0]), 1)))
