@@ -21,7 +21,6 @@ from reference_ode import integrate, lateral_kernels
 from wagon.layout import LATERAL_KINDS, layout
 from wagon.model import (
     BLOWUP_BOUND,
-    MAX_LATERAL_SPEED_KMH,
     MIN_SPEED_KMH,
     ComputationError,
     FlowResult,
@@ -35,6 +34,7 @@ from wagon.model import (
     WagonShape,
     check_speed,
     kmh_to_m_s,
+    max_speed_kmh,
 )
 from wagon.parameters import WagonParameters
 from wagon.track import PerfectTrack
@@ -44,8 +44,8 @@ METHODS = ("rk4",)
 
 
 def check_lateral_speed(speed_m_s: float) -> float:
-    """A lateral kind's speed [m/s], in [MIN_SPEED_KMH, MAX_LATERAL_SPEED_KMH]; ``ValueError`` naming ``speed``."""
-    return check_speed(speed_m_s, MAX_LATERAL_SPEED_KMH)
+    """A lateral kind's speed [m/s], in [MIN_SPEED_KMH, max_speed_kmh]; ``ValueError`` naming ``speed``."""
+    return check_speed(speed_m_s, max_speed_kmh(LATERAL_KINDS[0]))
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 import importlib
+import math
 import os
 import sys
 import time
@@ -38,7 +39,8 @@ from reports.cli_common import (
 )
 from reports.outputs import output_file, tool_version
 from wagon.files import OutputPathError, atomic_open_text
-from wagon.model import ComputationError, contact_names, m_s_to_kmh, state_names
+from wagon.layout import LATERAL_KINDS, coordinate_of, is_rotation
+from wagon.model import ComputationError, contact_names, m_s_to_kmh, max_speed_kmh, state_names
 from wagon.parameters import preset_names
 
 #: Modules that add subcommands with ``register(subparsers, parents)``; absent ones are skipped.
@@ -84,40 +86,77 @@ def _cmd_static(args: argparse.Namespace) -> int:
     if args.json:
         print_json(payload)
     else:
-        print(f"static equilibrium ({model.engine}, {model.model}, {model.kinematics} kinematics; SI, positive down)")
+        signs = "positive down" if model.layout.weighted else "y positive left, yaw positive turning left"
+        print(f"static equilibrium ({model.engine}, {model.model}, {model.kinematics} kinematics; SI, {signs})")
         for name, value in zip(payload["state_names"], payload["x"], strict=True):
-            unit = "rad" if name.endswith("pitch") else "m"
+            unit = "rad" if is_rotation(coordinate_of(name)) else "m"
             print(f"  {name:<16s} {value: .9e} {unit}")
-        for i, f in enumerate(payload["contact_forces_n"]):
-            print(f"  contact{i + 1:<9d} {f: .9e} N")
+        for name, f in zip(contact_names(model.model), payload["contact_forces_n"], strict=True):
+            print(f"  {name:<16s} {f: .9e} N")
         print(f"  relative residual {payload['residual']:.2e}")
     return 0
 
 
 def _cmd_modes(args: argparse.Namespace) -> int:
+    choice = model_from_args(args)
+    autonomous = choice.model in LATERAL_KINDS
+    if autonomous and args.speed is None:
+        raise UsageError(f"speed: the {choice.model} model's modes depend on the speed (creep damping ~ 1/V); give "
+                         "--speed in km/h")
+    if not autonomous and args.speed is not None:
+        raise UsageError(f"speed: the {choice.model} model's modes are about static equilibrium and take no speed, "
+                         f"got {args.speed!r}")
+    speed = check_speed_kmh(args.speed, max_kmh=max_speed_kmh(choice.model)) if autonomous else None
     model = _build(args)
-    modes = model.linear_modes()
+    modes = model.linear_modes_at(speed) if autonomous else model.linear_modes()
     payload = {
         "frequencies_hz": [float(v) for v in modes.frequencies_hz],
         "damping_ratios": [float(v) for v in modes.damping_ratios],
         **_identity(model),
     }
+    if speed is not None:
+        payload["speed_kmh"] = m_s_to_kmh(speed)
     if args.json:
         print_json(payload)
     else:
-        print(f"linear modes about static equilibrium ({model.engine}, {model.model}, {model.kinematics})")
+        about = f"centred running at {m_s_to_kmh(speed):g} km/h" if speed is not None else "static equilibrium"
+        print(f"linear modes about {about} ({model.engine}, {model.model}, {model.kinematics})")
         print("  f = |lambda|/2pi [Hz]   zeta = -Re(lambda)/|lambda|")
         for f, z in zip(payload["frequencies_hz"], payload["damping_ratios"], strict=True):
             print(f"  {f:12.6f}   {z:.6f}")
     return 0
 
 
+def _initial_offsets(texts: list[str], model_kind: str) -> dict[int, float]:
+    """``--initial NAME=VALUE`` (SI) as state indices and offsets from static equilibrium; ``UsageError`` naming
+    ``initial`` for an unknown state name or a value that is not a finite number."""
+    names = state_names(model_kind)
+    offsets: dict[int, float] = {}
+    for text in texts:
+        name, sep, value = (part.strip() for part in text.partition("="))
+        if not sep or name not in names:
+            raise UsageError(f"initial: expected NAME=VALUE with NAME one of the {model_kind} model's states "
+                             f"({', '.join(names)}), got {text!r}")
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        if not math.isfinite(number):
+            raise UsageError(f"initial: expected a finite number (SI) for {name}, got {value!r}")
+        offsets[names.index(name)] = number
+    return offsets
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    speed = check_speed_kmh(args.speed)
+    choice = model_from_args(args)
+    speed = check_speed_kmh(args.speed, max_kmh=max_speed_kmh(choice.model))
     t_eval = output_times(args.duration, args.dt_out)
+    offsets = _initial_offsets(args.initial, choice.model)
     out = output_file(args.out)
     model = _build(args, with_solver=True)
     y0 = model.static_equilibrium().state()
+    for index, offset in offsets.items():
+        y0[index] += offset
     start = time.perf_counter()
     traj = model.simulate(y0, t_eval, speed)
     wall = time.perf_counter() - start
@@ -166,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
         "damping ratio zeta = -Re(lambda)/|lambda| of the damped eigenvalues, sorted by frequency",
     )
     p.add_argument("--json", action="store_true", help="print {frequencies_hz, damping_ratios} as JSON")
+    p.add_argument("--speed", default=None,
+                   help="speed [km/h] of the centred running the lateral kinds' modes are about (required by them, "
+                        "refused by the others)")
     p.set_defaults(func=_cmd_modes)
 
     p = sub.add_parser(
@@ -174,6 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="time history from static equilibrium; CSV of t, states, velocities, contact forces (SI)",
     )
     p.add_argument("--speed", default="100", help="train speed [km/h] (default 100)")
+    p.add_argument("--initial", action="append", default=[], metavar="STATE=VALUE",
+                   help="offset of one state from static equilibrium at t = 0 (SI), e.g. wheelset1_y=0.005: a lateral "
+                        "kind on perfect track needs a disturbance to move (repeatable)")
     p.add_argument("--duration", default="60", help="simulated time [s] (default 60)")
     p.add_argument("--dt-out", default="0.001", help="output interval [s] (default 0.001)")
     p.add_argument(

@@ -271,15 +271,16 @@ def model_from_args(args: argparse.Namespace) -> ModelChoice:
     return ModelChoice(args.engine, args.model, kin)
 
 
-def check_speed_kmh(value: Any, field: str = "speed") -> float:
-    """A speed in km/h, within [MIN_SPEED_KMH, MAX_SPEED_KMH]; returns m/s."""
+def check_speed_kmh(value: Any, field: str = "speed", max_kmh: float = MAX_SPEED_KMH) -> float:
+    """A speed in km/h, within [MIN_SPEED_KMH, ``max_kmh``] (a model kind's :func:`wagon.model.max_speed_kmh`);
+    returns m/s."""
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise UsageError(f"{field}: expected a speed in km/h, got {value!r}") from None
-    if not (MIN_SPEED_KMH <= v <= MAX_SPEED_KMH):
+    if not (MIN_SPEED_KMH <= v <= max_kmh):
         raise UsageError(
-            f"{field}: expected a speed in km/h in [{MIN_SPEED_KMH:g}, {MAX_SPEED_KMH:g}], got {value!r}"
+            f"{field}: expected a speed in km/h in [{MIN_SPEED_KMH:g}, {max_kmh:g}], got {value!r}"
         )
     return kmh_to_m_s(v)
 
@@ -308,7 +309,7 @@ def check_positive_int(value: Any, field: str, *, minimum: int = 1, maximum: int
     return v
 
 
-def parse_speed_range(text: str, field: str = "speeds") -> list[float]:
+def parse_speed_range(text: str, field: str = "speeds", max_kmh: float = MAX_SPEED_KMH) -> list[float]:
     """``START:STOP:STEP`` in km/h (STOP included when on the grid), or a comma list; returns km/h."""
     text = str(text).strip()
     if ":" in text:
@@ -329,7 +330,7 @@ def parse_speed_range(text: str, field: str = "speeds") -> list[float]:
         if len(speeds) > MAX_SPEEDS:
             raise UsageError(f"{field}: expected at most {MAX_SPEEDS} speeds, got {len(speeds)}")
     for v in speeds:
-        check_speed_kmh(v, field)
+        check_speed_kmh(v, field, max_kmh)
     repeated = sorted(v for v, count in Counter(speeds).items() if count > 1)
     if repeated:
         # each would be computed twice and every CSV row written twice

@@ -19,7 +19,7 @@ import numpy as np
 
 from wagon.contact import hertz_compression
 from wagon.layout import MODEL_KINDS as MODEL_KINDS  # re-exported: the registered kinds (wagon/layout.py)
-from wagon.layout import Layout, coordinate_of, is_rotation, kind_layout
+from wagon.layout import LATERAL_KINDS, Layout, coordinate_of, is_rotation, kind_layout
 from wagon.parameters import WagonParameters
 from wagon.track import Track
 from wagon.units import KMH_PER_M_S, kmh_to_m_s, m_s_to_kmh  # noqa: F401 (re-exported)
@@ -484,6 +484,12 @@ MAX_SPEED_KMH = 500.0
 #: The lateral kinds' upper bound [km/h] (200 m/s, docs/model.md §7): a single wheelset held as stiffly as the
 #: cooperrider preset's hunts only far above any running speed, and its critical speed must be inside the range.
 MAX_LATERAL_SPEED_KMH = 720.0
+
+
+def max_speed_kmh(model_kind: str) -> float:
+    """The highest speed [km/h] a model kind accepts: :data:`MAX_LATERAL_SPEED_KMH` for the lateral kinds,
+    :data:`MAX_SPEED_KMH` for the wagon's."""
+    return MAX_LATERAL_SPEED_KMH if model_kind in LATERAL_KINDS else MAX_SPEED_KMH
 
 
 def check_speed(speed_m_s: float, max_kmh: float = MAX_SPEED_KMH) -> float:
