@@ -447,11 +447,14 @@ class AutonomousModel(Model, Protocol):
         speed (for a wheelset on straight track: centred running, ``y = psi = 0``).
     A2. ``vector_field(y, speed_m_s)`` is ``dy/dt`` at one state, shape ``(2 n_dof,)``, SI units: the right-hand
         side that ``flow`` integrates.
-    A3. ``flow`` and ``simulate`` give the same states whatever ``t0`` (autonomy).
-    A4. ``simulate_ramp(y0, t_eval, speed_m_s, deceleration_m_s2)`` integrates from ``y0`` at ``t_eval[0]`` with
-        the speed ``V(t) = speed_m_s - deceleration_m_s2 (t - t_eval[0])`` in the force laws (the bodies' own
-        motion is in the moving frame; the speed enters the contact law only). A speed that would fall below the
-        model's lowest accepted one before ``t_eval[-1]`` is a ``ValueError`` before anything is integrated.
+    A3. ``flow`` and ``simulate`` give the same states whatever ``t0`` (autonomy), and ``flow`` is smooth in its
+        ``duration`` (a duration off the step grid ends with a partial step, never rounded to the grid): shooting
+        for a cycle of unknown period differentiates the flow in it.
+    A4. ``simulate_ramp(y0, t_eval, speed_m_s, deceleration_m_s2)`` integrates from ``y0`` at ``t_eval[0]`` (there
+        is no separate ``t0``) with the speed ``V(t) = speed_m_s - deceleration_m_s2 (t - t_eval[0])`` in the force
+        laws (the bodies' own motion is in the moving frame; the speed enters the contact law only); a positive
+        deceleration slows down. A speed that would leave the model's accepted range before ``t_eval[-1]`` is a
+        ``ValueError`` before anything is integrated.
     """
 
     def equilibrium(self, speed_m_s: float) -> np.ndarray: ...
@@ -467,7 +470,7 @@ class JacobianModel(AutonomousModel, Protocol):
     """An autonomous model that also gives the exact Jacobian of its vector field.
 
     ``vector_field_jacobian(y, speed_m_s)`` is ``d vector_field / d y``, shape ``(2 n_dof, 2 n_dof)``; an analysis
-    uses it instead of finite differences (eigenvalues of the equilibrium, the shooting's period column).
+    uses it instead of finite differences (the equilibrium's eigenvalues, the root locus and the Hopf point).
     """
 
     def vector_field_jacobian(self, y: np.ndarray, speed_m_s: float) -> np.ndarray: ...
