@@ -45,6 +45,7 @@ from wagon.parameters import preset_names
 
 #: Modules that add subcommands with ``register(subparsers, parents)``; absent ones are skipped.
 SUBCOMMAND_MODULES = ("reports.cli_analyses", "reports.cli_report", "reports.cli_regime", "reports.cli_track",
+                      "reports.cli_hunting",
                       "reports.cli_ride", "benchmarks.cli")
 
 

@@ -1,0 +1,204 @@
+"""The critical speeds of a wheelset model: the hunting analysis of docs/analyses.md §11 in one call.
+
+:func:`critical_speeds` runs, on any :class:`wagon.model.AutonomousModel` whose layout has flanges (the lateral
+kinds, docs/model.md §7), the sequence a railway dynamicist runs by hand:
+
+1. the root locus over the given speeds and the first Hopf point in them, ``V_L`` (§11.1);
+2. the branch of cycles born there, continued in speed through its folds (§11.3): ``V_NL`` is its lowest fold
+   below ``V_L``, or ``V_L`` when the branch leaves to higher speeds (a supercritical Hopf point);
+3. the ramp method from a hunting cycle at ``V_L + ramp_start_above`` for each deceleration (§11.5), with the
+   watched coordinate the leading wheelset's lateral displacement and the threshold its flange clearance.
+
+Everything is SI (speeds in m/s); the command line (``wagon-study hunting``) converts at its edge.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from comparison.dynamics.autonomous import (
+    CycleBranch,
+    HopfPoint,
+    RampResult,
+    RootLocus,
+    continue_cycles,
+    cycle_from_hopf,
+    hopf_point,
+    nonlinear_critical_speed,
+    ramp_critical_speed,
+    root_locus,
+)
+from comparison.dynamics.results import AnalysisResult
+from wagon.layout import Layout
+from wagon.model import AutonomousModel, Status
+
+
+@dataclass(frozen=True)
+class HuntingSettings:
+    """How :func:`critical_speeds` runs; the defaults are what ``wagon-study hunting`` uses.
+
+    Attributes
+    ----------
+    hopf_amplitude : float
+        Largest state component of the branch's first cycle along the Hopf eigenvector [SI]: 1e-4 m, small enough
+        that the cycle is the Hopf point's own (its speed within 1.2e-4 m/s of ``V_L`` on the cooperrider bogie) and
+        large enough that Newton tells it from the equilibrium.
+    ds : float
+        First arclength step in the scaled unknowns (``state_scale`` and ``speed_scale`` below); the step adapts
+        between ``1e-4 ds`` and ``10 ds``. 0.5 takes the cooperrider bogie's branch from the Hopf point through its
+        fold to 83 m/s in 100 points (measured); 0.05 stays short of the flange.
+    n_points : int
+        Most points of the branch.
+    state_scale : float
+        The state's scale in the arclength [m, rad, m/s, rad/s]: 1 mm, the flange clearance's order.
+    speed_scale : float
+        The speed's scale in the arclength [m/s].
+    ramp_decelerations : tuple of float
+        Decelerations of the ramp method [m/s^2] (docs/model.md §7 names 0.5 and 0.1).
+    ramp_start_above : float
+        The ramp starts at ``V_L`` plus this [m/s] (10 m/s, the design's), on the hunting cycle reached there.
+    ramp_disturbance : float
+        Lateral displacement of the leading wheelset [m] from which the hunting cycle at the ramp's start is reached.
+    ramp_transient_s : float
+        Time simulated from that disturbance before the ramp starts [s].
+    """
+
+    hopf_amplitude: float = 1.0e-4
+    ds: float = 0.5
+    n_points: int = 100
+    state_scale: float = 1.0e-3
+    speed_scale: float = 1.0
+    ramp_decelerations: tuple[float, ...] = (0.5, 0.1)
+    ramp_start_above: float = 10.0
+    ramp_disturbance: float = 5.0e-3
+    ramp_transient_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in ("hopf_amplitude", "ds", "state_scale", "speed_scale", "ramp_start_above", "ramp_disturbance",
+                     "ramp_transient_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"hunting.{name}: expected a positive finite number, got {value!r}")
+        if isinstance(self.n_points, bool) or not isinstance(self.n_points, int) or self.n_points < 2:
+            raise ValueError(f"hunting.n_points: expected an integer >= 2, got {self.n_points!r}")
+        rates = tuple(self.ramp_decelerations)
+        if not all(isinstance(r, (int, float)) and math.isfinite(r) and r > 0.0 for r in rates):
+            raise ValueError(f"hunting.ramp_decelerations: expected positive finite rates [m/s^2], got {rates!r}")
+        object.__setattr__(self, "ramp_decelerations", tuple(float(r) for r in rates))
+
+
+@dataclass(frozen=True, eq=False)
+class CriticalSpeeds(AnalysisResult):
+    """The linear and nonlinear critical speeds of a model and what they were read from.
+
+    Attributes
+    ----------
+    root_locus : RootLocus
+        Over the requested speeds.
+    hopf : HopfPoint or None
+        The first Hopf point in the speeds (``None`` when the centred motion neither loses nor gains stability in
+        them: ``status`` says so).
+    branch : CycleBranch or None
+        The cycles born at the Hopf point.
+    linear_critical_speed : float
+        ``V_L`` [m/s] (NaN without a Hopf point).
+    nonlinear_critical_speed : float
+        ``V_NL`` [m/s]: the branch's lowest fold below ``V_L``, or ``V_L`` for a supercritical Hopf point (NaN when
+        no branch was computed).
+    subcritical : bool
+        The branch leaves the Hopf point to lower speeds with unstable cycles.
+    fold_speed_error : float
+        The located fold's own speed error [m/s] (0 when ``V_NL = V_L``; NaN without a branch).
+    ramps : tuple of RampResult
+        One per deceleration of the settings.
+    status : Status
+    message : str
+    """
+
+    result_type: ClassVar[str] = "critical_speeds"
+
+    root_locus: RootLocus
+    hopf: HopfPoint | None
+    branch: CycleBranch | None
+    linear_critical_speed: float
+    nonlinear_critical_speed: float
+    subcritical: bool
+    fold_speed_error: float
+    ramps: tuple[RampResult, ...]
+    status: Status
+    message: str = ""
+
+
+def flange_watch(layout: Layout) -> tuple[int, float]:
+    """The state index of the leading flanged wheelset's lateral displacement and its flange clearance [m]: what
+    the ramp method watches (docs/analyses.md §11.5)."""
+    if not layout.flanges:
+        raise ValueError(f"model: the {layout.kind} layout has no flange, so no hunting to watch")
+    flange = layout.flanges[0]
+    return layout.dof_index(flange.wheelset, "y"), float(flange.clearance_m)
+
+
+def _first_crossing(locus: RootLocus) -> int | None:
+    """Index ``i`` of the first speed interval ``[v_i, v_i+1]`` where the largest real part turns positive."""
+    real = np.asarray(locus.max_real, dtype=float)
+    for i in range(real.size - 1):
+        if real[i] < 0.0 <= real[i + 1]:
+            return i
+    return None
+
+
+def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layout,
+                    settings: HuntingSettings | None = None) -> CriticalSpeeds:
+    """The hunting analysis of the module docstring over ``speeds_m_s`` (sorted, at least two) [m/s].
+
+    A failure of a later step (no Hopf point in the speeds, a branch that stops early, a ramp that never reaches
+    the clearance) is recorded in the result's ``status`` and ``message`` with everything computed before it.
+    """
+    cfg = settings if settings is not None else HuntingSettings()
+    speeds = np.asarray(speeds_m_s, dtype=float)
+    if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0.0):
+        raise ValueError("speeds: expected at least two increasing speeds [m/s]")
+    watch, clearance = flange_watch(layout)
+    locus = root_locus(model, speeds)
+    nan = math.nan
+    i = _first_crossing(locus)
+    if i is None:
+        return CriticalSpeeds(locus, None, None, nan, nan, False, nan, (), Status.SOLVER_FAILURE,
+                              f"no Hopf point in {speeds[0]:.6g}-{speeds[-1]:.6g} m/s: the largest real part of the "
+                              "centred motion's eigenvalues does not turn positive there")
+    hopf = hopf_point(model, float(speeds[i]), float(speeds[i + 1]))
+    if not hopf.status.ok:
+        return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), hopf.status, hopf.message)
+    start = cycle_from_hopf(model, hopf, cfg.hopf_amplitude)
+    if not start.status.ok:
+        return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), start.status,
+                              f"first cycle of the Hopf branch: {start.message}")
+    branch = continue_cycles(model, start, ds=cfg.ds, n_points=cfg.n_points, v_min=float(speeds[0]),
+                             v_max=float(speeds[-1]), hopf=hopf, state_scale=cfg.state_scale,
+                             speed_scale=cfg.speed_scale)
+    v_nl = nonlinear_critical_speed(branch)
+    folds = [f for f in branch.folds if f.speed < hopf.speed]
+    fold_error = float(min(folds, key=lambda f: f.speed).speed_error) if folds and v_nl < hopf.speed else 0.0
+    subcritical = branch.direction < 0
+    status, message = branch.status, branch.message
+    ramps: list[RampResult] = []
+    v0 = min(hopf.speed + cfg.ramp_start_above, float(speeds[-1]))
+    y = model.equilibrium(v0)
+    y[watch] += cfg.ramp_disturbance
+    reached = model.simulate(y, np.array([0.0, cfg.ramp_transient_s]), v0)
+    if not reached.status.ok:
+        status, message = reached.status, f"ramp start at {v0:.6g} m/s: {reached.message}"
+    else:
+        # the ramp ends well below the fold (or the Hopf point), where the centred motion is stable again
+        v_end = max(float(speeds[0]), min(v_nl, hopf.speed) - cfg.ramp_start_above)
+        for rate in cfg.ramp_decelerations:
+            ramp = ramp_critical_speed(model, reached.y[-1], v0, rate, watch, clearance, speed_end=v_end)
+            ramps.append(ramp)
+            if not ramp.status.ok and status.ok:
+                status, message = ramp.status, f"ramp at {rate:g} m/s^2: {ramp.message}"
+    return CriticalSpeeds(locus, hopf, branch, float(hopf.speed), float(v_nl), subcritical, fold_error, tuple(ramps),
+                          status, message)

@@ -1,0 +1,103 @@
+"""The critical speeds of the lateral presets (docs/analyses.md §11) and ``wagon-study hunting``.
+
+The known-answer tests of the machinery are tests/test_autonomous.py (normal forms) and
+tests/test_lateral_reference.py (Klingel, Hurwitz); here the composite analysis on the presets must tell a
+consistent story: a subcritical Hopf point with its fold below it, stability changing there, stable hunting cycles
+that strike the flange, trivial multipliers at 1 (the kinks are located), and ramp estimates below the fold that
+approach it as the deceleration falls.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from cli_helpers import one_error_line, run_cli
+
+from comparison.dynamics.hunting import HuntingSettings, critical_speeds
+from reference_ode import build_model
+from wagon.parameters import load_preset
+
+
+@pytest.mark.integration
+def test_the_cooperrider_bogie_hunts_below_its_linear_critical_speed():
+    params = load_preset("cooperrider")
+    model = build_model(params, "bogie", kinematics="exact")
+    result = critical_speeds(model, np.linspace(20.0, 100.0, 81), model.layout)
+    assert result.status.ok, result.message
+    v_l, v_nl = result.linear_critical_speed, result.nonlinear_critical_speed
+    # the Hopf point lies in the bracket the root locus found, the locus changes sign there
+    locus = result.root_locus
+    assert np.interp(v_l, locus.speeds, locus.max_real) == pytest.approx(0.0, abs=0.02)
+    assert result.subcritical and v_nl < v_l
+    fold = min(result.branch.folds, key=lambda f: f.speed)
+    assert fold.stability_changed and fold.speed_error < 1e-5
+    cycles = result.branch.cycles
+    # every multiplier's matrix is good to the trivial one's accuracy (the flange's kinks are located)
+    assert max(c.trivial_error for c in cycles) < 1e-7
+    stable = [c for c in cycles if c.stable]
+    assert stable and min(c.speed for c in stable) >= v_nl - 1e-6
+    clearance = params.lateral.flange_clearance_m
+    assert all(0.5 * c.peak_to_peak[0] > clearance for c in stable)  # the stable hunting cycles strike the flange
+    ramps = sorted(result.ramps, key=lambda r: r.deceleration)
+    assert [r.deceleration for r in ramps] == [0.1, 0.5]
+    errors = [v_nl - r.critical_speed for r in ramps]
+    assert all(r.status.ok and r.died for r in ramps)
+    assert 0.0 < errors[0] < errors[1]  # a slow passage through the fold is delayed, less so the slower it is
+
+
+def test_a_speed_range_without_a_hopf_point_is_a_status():
+    model = build_model(load_preset("cooperrider"), "bogie")
+    result = critical_speeds(model, np.linspace(10.0, 30.0, 5), model.layout,
+                             HuntingSettings(n_points=2, ramp_decelerations=(0.5,)))
+    assert not result.status.ok and result.message.startswith("no Hopf point in 10-30 m/s")
+    assert result.hopf is None and np.isnan(result.linear_critical_speed)
+    assert np.all(np.asarray(result.root_locus.max_real) < 0.0)
+
+
+def test_the_supercritical_wheelset_has_v_nl_at_v_l(tmp_path, capsys):
+    """The stiffly held single wheelset's Hopf point is supercritical: the branch leaves to higher speeds, V_NL = V_L;
+    the command writes its locus and branch."""
+    out = tmp_path / "w"
+    code, stdout, _ = run_cli(capsys, "hunting", "--preset", "cooperrider-wheelset", "--model", "wheelset",
+                              "--speeds", "500:560:5", "--points", "12", "--ramp", "0.5", "--json",
+                              "--out", str(out))
+    payload = json.loads(stdout)
+    assert payload["subcritical"] is False
+    assert payload["nonlinear_critical_speed_kmh"] == payload["linear_critical_speed_kmh"]
+    assert 500.0 < payload["linear_critical_speed_kmh"] < 560.0
+    with open(out / "branch.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == payload["branch_points"] >= 2
+    speeds = [float(r["speed_kmh"]) for r in rows]
+    assert speeds[0] == pytest.approx(payload["linear_critical_speed_kmh"], abs=0.01) and max(speeds) > speeds[0]
+    with open(out / "root_locus.csv", newline="") as fh:
+        assert len(list(csv.reader(fh))) == 1 + 13  # a header and the 13 speeds
+    assert code in (0, 1)  # a ramp from a cycle of the short branch may not reach the clearance: a status
+
+
+@pytest.mark.parametrize(("argv", "field"), [
+    (["--model", "half"], "model: hunting is an analysis of the lateral kinds"),
+    (["--speeds", "100:800:10"], "speeds: expected a speed in km/h in [1, 720]"),
+    (["--speeds", "150"], "speeds: expected at least two speeds"),
+    (["--ramp", "-0.5"], "ramp: expected a positive number"),
+    (["--points", "1"], "points: expected an integer >= 2"),
+    (["--preset", "paper"], "lateral: the bogie model needs a [lateral] section"),
+])
+def test_bad_input_is_refused_before_computing(argv, field, tmp_path, capsys, monkeypatch):
+    import comparison.dynamics.hunting as hunting
+    import reports.cli_hunting as cli_hunting
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the analysis ran although the input was invalid")
+
+    monkeypatch.setattr(hunting, "critical_speeds", forbidden)
+    monkeypatch.setattr(cli_hunting, "critical_speeds", forbidden)
+    base = ["hunting", "--preset", "cooperrider", "--out", str(tmp_path / "x")]
+    code, _, err = run_cli(capsys, *[a for a in base if not (argv[0] == "--preset" and a in ("--preset",
+                                                                                               "cooperrider"))],
+                           *argv)
+    assert code == 2
+    assert field in one_error_line(err)
