@@ -18,8 +18,8 @@ from typing import Literal, Protocol, runtime_checkable
 import numpy as np
 
 from wagon.contact import hertz_compression
-from wagon.layout import MODEL_KINDS as MODEL_KINDS  # re-exported: the registered kinds (wagon/layout.py)
 from wagon.layout import LATERAL_KINDS, Layout, coordinate_of, is_rotation, kind_layout
+from wagon.layout import MODEL_KINDS as MODEL_KINDS  # re-exported: the registered kinds (wagon/layout.py)
 from wagon.parameters import WagonParameters
 from wagon.track import Track
 from wagon.units import KMH_PER_M_S, kmh_to_m_s, m_s_to_kmh  # noqa: F401 (re-exported)
