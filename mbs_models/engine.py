@@ -14,6 +14,7 @@ import exudyn as exu
 import numpy as np
 
 from mbs_models.contact import CONTACT_FUNCTIONS, check_profile_step
+from mbs_models.lateral import ExudynLateralModel, build_lateral_model
 from mbs_models.planar import LinearContact, PlanarSystem, check_planar
 from mbs_models.solver import (
     DEFAULT_SOLVER,
@@ -26,7 +27,7 @@ from mbs_models.solver import (
 )
 from mbs_models.spatial import SpatialSystem, check_spatial
 from wagon.contact import hertz_compression, hertz_stiffness
-from wagon.layout import Layout, layout
+from wagon.layout import LATERAL_KINDS, Layout, layout
 from wagon.model import (
     NO_WEIGHT_SCALE_N,
     FlowResult,
@@ -383,22 +384,28 @@ def build_model(
     *,
     kinematics: str | None = "exact",
     solver: SolverSettings | None = None,
-    contact_function: str = "symbolic",
-) -> ExudynModel:
-    """Build the Exudyn quarter, half or full wagon (the registry's ``exudyn`` factory).
+    contact_function: str | None = None,
+) -> ExudynModel | ExudynLateralModel:
+    """Build the Exudyn quarter, half or full wagon, or a lateral kind (the registry's ``exudyn`` factory).
 
     Parameters
     ----------
+    model : {"quarter", "half", "full", "wheelset", "bogie"}
+        The lateral kinds (:data:`wagon.layout.LATERAL_KINDS`) are :class:`mbs_models.lateral.ExudynLateralModel`.
     kinematics : {"exact"} or None
         A multibody engine has exact rigid-body kinematics; ``"paper"``
         (small-angle) is rejected. ``None`` means the default, ``"exact"``.
     solver : SolverSettings or None
         ``None``: :data:`mbs_models.solver.DEFAULT_SOLVER` (RK44, ``h <= 1e-4 s``).
-    contact_function : {"symbolic", "python", "linear"}
+    contact_function : {"symbolic", "python", "linear"} or, for a lateral kind, {"compiled", "python"}; or None
+        ``None``: the kind's default, ``"symbolic"`` (Hertz) or ``"compiled"`` (creep, :mod:`mbs_models.lateral`).
     """
     if kinematics not in (None, "exact"):
         raise ValueError(
             f'kinematics: the Exudyn engine has exact rigid-body kinematics only ("exact"); got {kinematics!r}. '
             "Use the reference engine for the paper's small-angle equations."
         )
-    return ExudynModel(params, model, solver if solver is not None else DEFAULT_SOLVER, contact_function)
+    if model in LATERAL_KINDS:
+        return build_lateral_model(params, model, solver, contact_function)
+    return ExudynModel(params, model, solver if solver is not None else DEFAULT_SOLVER,
+                       contact_function if contact_function is not None else "symbolic")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -27,25 +28,17 @@ from reports.cli_common import (
     parse_speed_range,
     print_json,
 )
-from reports.outputs import output_file
-from wagon.files import atomic_open_text
+from reports.outputs import add_force_argument, prepare_output_dir
+from wagon.files import atomic_open_text, atomic_write_text
 from wagon.layout import LATERAL_KINDS, coordinate_of, is_rotation
 from wagon.model import kmh_to_m_s, m_s_to_kmh, max_speed_kmh
 from wagon.units import MM_PER_M
 
-#: The files ``--out`` receives.
+#: The files ``--out`` receives: the root locus and the branch as CSV, and the whole result as JSON (it rebuilds
+#: with :func:`comparison.dynamics.results.result_from_dict`).
 ROOT_LOCUS_CSV = "root_locus.csv"
 BRANCH_CSV = "branch.csv"
-
-
-def _out_files(folder: str) -> tuple[Path, Path]:
-    """``--out``'s two CSV files, checked (and the folder made) before anything is computed."""
-    path = Path(folder)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"out: cannot make the folder {folder!r}: {exc.strerror}") from None
-    return output_file(path / ROOT_LOCUS_CSV), output_file(path / BRANCH_CSV)
+RESULT_JSON = "critical_speeds.json"
 
 
 def _display(name: str) -> tuple[float, str]:
@@ -89,7 +82,7 @@ def _write_branch(result: CriticalSpeeds, state_names: tuple[str, ...], n_dof: i
                             + [repr(p) for p in penetration])
 
 
-def _payload(result: CriticalSpeeds, model, files: tuple[Path, Path]) -> dict:
+def _payload(result: CriticalSpeeds, model, files: tuple[Path, Path, Path]) -> dict:
     def kmh(v: float) -> float | None:
         return m_s_to_kmh(v) if math.isfinite(v) else None
 
@@ -107,7 +100,7 @@ def _payload(result: CriticalSpeeds, model, files: tuple[Path, Path]) -> dict:
         "ramps": [{"deceleration_m_s2": r.deceleration, "critical_speed_kmh": kmh(r.critical_speed),
                    "error_kmh": kmh(r.critical_speed - result.nonlinear_critical_speed), "status": r.status.value,
                    "message": r.message} for r in result.ramps],
-        "root_locus_csv": str(files[0]), "branch_csv": str(files[1]),
+        "root_locus_csv": str(files[0]), "branch_csv": str(files[1]), "result_json": str(files[2]),
     }
 
 
@@ -143,15 +136,20 @@ def _cmd_hunting(args: argparse.Namespace) -> int:
     settings = HuntingSettings(n_points=check_positive_int(args.points, "points", minimum=2),
                                ramp_decelerations=rates)
     params = parameters_from_args(args)
-    files = _out_files(args.out)
     try:
         model = build_model(choice.engine, params, choice.model, kinematics=choice.kinematics)
     except ValueError as exc:  # a parameter set this kind cannot build (no [lateral] section): input
         raise UsageError(str(exc)) from None
-    result = critical_speeds(model, np.array([kmh_to_m_s(v) for v in sorted(speeds_kmh)]), model.layout, settings)
-    _write_locus(result, files[0])
-    flanges = [(model.layout.dof_index(f.wheelset, "y"), f.clearance_m) for f in model.layout.flanges]
-    _write_branch(result, model.state_names, model.n_dof, flanges, files[1])
+    out_dir = prepare_output_dir(args.out, "hunting", force=args.force)  # checked, locked, marked
+    files = (out_dir.path / ROOT_LOCUS_CSV, out_dir.path / BRANCH_CSV, out_dir.path / RESULT_JSON)
+    with out_dir:
+        result = critical_speeds(model, np.array([kmh_to_m_s(v) for v in sorted(speeds_kmh)]), model.layout,
+                                 settings)
+        _write_locus(result, files[0])
+        flanges = [(model.layout.dof_index(f.wheelset, "y"), f.clearance_m) for f in model.layout.flanges]
+        _write_branch(result, model.state_names, model.n_dof, flanges, files[1])
+        atomic_write_text(files[2], json.dumps(result.to_dict(), allow_nan=False) + "\n")
+        out_dir.finish(files)
     payload = _payload(result, model, files)
     if args.json:
         print_json(payload)
@@ -175,5 +173,6 @@ def register(sub: argparse._SubParsersAction, parents: list[argparse.ArgumentPar
     p.add_argument("--ramp", default="0.5,0.1", help="decelerations of the ramp method [m/s^2] (default 0.5,0.1)")
     p.add_argument("--json", action="store_true", help="print the critical speeds as JSON")
     p.add_argument("--out", default="hunting-out", metavar="DIR",
-                   help=f"folder for {ROOT_LOCUS_CSV} and {BRANCH_CSV} (default hunting-out)")
+                   help=f"folder for {ROOT_LOCUS_CSV}, {BRANCH_CSV} and {RESULT_JSON} (default hunting-out)")
+    add_force_argument(p)
     p.set_defaults(func=_cmd_hunting)

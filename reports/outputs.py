@@ -41,8 +41,8 @@ TOOL = "wagon-study"
 #: Version of the manifest's layout.
 MANIFEST_SCHEMA = 1
 
-OutputKind = Literal["report", "compare", "sweep", "regime-map"]
-OUTPUT_KINDS = ("report", "compare", "sweep", "regime-map")
+OutputKind = Literal["report", "compare", "sweep", "regime-map", "hunting"]
+OUTPUT_KINDS = ("report", "compare", "sweep", "regime-map", "hunting")
 
 
 def tool_version() -> str:

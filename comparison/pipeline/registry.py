@@ -166,7 +166,8 @@ ENGINES: dict[str, EngineSpec] = {
         ),
         EngineSpec(
             name="exudyn", label="Exudyn", factory="mbs_models:build_model", source_package="mbs_models",
-            models=("quarter", "half", "full"), kinematics=("exact",), methods=("rk44", "dopri5", "genalpha"),
+            models=("quarter", "half", "full", "wheelset", "bogie"), kinematics=("exact",),
+            methods=("rk44", "dopri5", "genalpha"),
             relative_cost=EXUDYN_RELATIVE_COST, distributions=("exudyn",),
         ),
     )
