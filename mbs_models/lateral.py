@@ -496,6 +496,13 @@ class ExudynLateralModel(WagonShape):
         y = self._state(y, "y")
         return self._rates(y[None, :], check_lateral_speed(speed_m_s))[0]
 
+    def vector_fields(self, ys: np.ndarray, speed_m_s: float) -> np.ndarray:
+        """``dy/dt`` of every row of ``ys``, shape (k, 2 n_dof), all rows in one system (rule A2)."""
+        ys = np.ascontiguousarray(np.atleast_2d(ys), dtype=float)
+        if ys.ndim != 2 or ys.shape[1] != 2 * self.n_dof:
+            raise ValueError(f"ys: expected shape (k, {2 * self.n_dof}), got {ys.shape}")
+        return self._rates(ys, check_lateral_speed(speed_m_s))
+
     def vector_field_jacobian_fd(self, y: np.ndarray, speed_m_s: float) -> np.ndarray:
         """``d vector_field / d y``, shape (2 n_dof, 2 n_dof), by central differences of Exudyn's vector field
         (step :data:`JACOBIAN_STEP`, combined over ``h`` and ``h / 2``); all 8 n_dof states in one system."""

@@ -97,6 +97,11 @@ class LateralReferenceModel(WagonShape):
                                  False)
         return out
 
+    def vector_fields(self, ys: np.ndarray, speed_m_s: float) -> np.ndarray:
+        """``dy/dt`` of every row of ``ys``, shape (k, 2 n_dof) (rule A2)."""
+        ys = np.atleast_2d(np.asarray(ys, dtype=float))
+        return np.vstack([self.vector_field(y, speed_m_s) for y in ys]) if ys.shape[0] else ys.copy()
+
     def vector_field_jacobian(self, y: np.ndarray, speed_m_s: float) -> np.ndarray:
         """Exact ``d(dy/dt)/dy``, shape (2 n_dof, 2 n_dof); on a flange's surface, the band's side (docs/analyses.md
         §11.4)."""

@@ -277,6 +277,9 @@ class HopfNormalForm:
         _check_toy_speed(speed_m_s)
         return np.zeros(2)
 
+    def vector_fields(self, ys: np.ndarray, speed_m_s: float) -> np.ndarray:
+        return np.vstack([self.vector_field(y, speed_m_s) for y in np.atleast_2d(ys)])
+
     def vector_field(self, y: np.ndarray, speed_m_s: float) -> np.ndarray:
         mu = self.mu(_check_toy_speed(speed_m_s))
         y = np.asarray(y, dtype=float).reshape(2)
@@ -464,6 +467,9 @@ class TwistedCycle:
     def equilibrium(self, speed_m_s: float) -> np.ndarray:
         raise NotImplementedError("the twisted cycle's toy has no equilibrium (its field is singular on the axis)")
 
+    def vector_fields(self, ys: np.ndarray, speed_m_s: float) -> np.ndarray:
+        return np.vstack([self.vector_field(y, speed_m_s) for y in np.atleast_2d(ys)])
+
     def vector_field(self, y: np.ndarray, speed_m_s: float) -> np.ndarray:
         a = self.growth(_check_toy_speed(speed_m_s))
         s = np.asarray(y, dtype=float).reshape(4)
@@ -559,6 +565,9 @@ class LinearFlutter:
     def equilibrium(self, speed_m_s: float) -> np.ndarray:
         _check_toy_speed(speed_m_s)
         return np.zeros(2)
+
+    def vector_fields(self, ys: np.ndarray, speed_m_s: float) -> np.ndarray:
+        return np.vstack([self.vector_field(y, speed_m_s) for y in np.atleast_2d(ys)])
 
     def vector_field(self, y: np.ndarray, speed_m_s: float) -> np.ndarray:
         return self.system_matrix(_check_toy_speed(speed_m_s)) @ np.asarray(y, dtype=float).reshape(2)

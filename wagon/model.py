@@ -446,7 +446,9 @@ class AutonomousModel(Model, Protocol):
     A1. ``equilibrium(speed_m_s)`` is the steady state, shape ``(2 n_dof,)``, whose vector field vanishes at that
         speed (for a wheelset on straight track: centred running, ``y = psi = 0``).
     A2. ``vector_field(y, speed_m_s)`` is ``dy/dt`` at one state, shape ``(2 n_dof,)``, SI units: the right-hand
-        side that ``flow`` integrates.
+        side that ``flow`` integrates; ``vector_fields(ys, speed_m_s)`` is the same for every row of ``ys``,
+        shape ``(k, 2 n_dof)`` (an engine that builds a system per call evaluates them in one: a finite-difference
+        Jacobian needs ``4 n_dof`` of them).
     A3. ``flow`` and ``simulate`` give the same states whatever ``t0`` (autonomy), and ``flow`` is smooth in its
         ``duration`` (a duration off the step grid ends with a partial step, never rounded to the grid): shooting
         for a cycle of unknown period differentiates the flow in it.
@@ -460,6 +462,8 @@ class AutonomousModel(Model, Protocol):
     def equilibrium(self, speed_m_s: float) -> np.ndarray: ...
 
     def vector_field(self, y: np.ndarray, speed_m_s: float) -> np.ndarray: ...
+
+    def vector_fields(self, ys: np.ndarray, speed_m_s: float) -> np.ndarray: ...
 
     def simulate_ramp(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float,
                       deceleration_m_s2: float) -> Trajectory: ...

@@ -755,7 +755,8 @@ def state_jacobian(
         [m/s].
     method : {"auto", "exact", "fd-central"}
         ``"auto"``: exact for a :class:`wagon.model.JacobianModel`, else central differences
-        ``J[:, j] = (f(y + h_j e_j) - f(y - h_j e_j)) / (2 h_j)``, ``h_j = step max(|y_j|, FD_MIN_SCALE)``.
+        ``D_j(h) = (f(y + h_j e_j) - f(y - h_j e_j)) / (2 h_j)``, ``h_j = step max(|y_j|, FD_MIN_SCALE)``, combined
+        as ``J[:, j] = 2 D_j(h / 2) - D_j(h)`` (one Richardson step; see the code's comment for why).
     fd_rel_step : float, optional
         Default :data:`JACOBIAN_FD_REL_STEP`.
 
@@ -774,13 +775,16 @@ def state_jacobian(
         return np.asarray(model.vector_field_jacobian(y, speed_m_s), dtype=float), method, 0.0  # type: ignore[attr-defined]
     rel = JACOBIAN_FD_REL_STEP if fd_rel_step is None else _positive(fd_rel_step, "fd_rel_step", "-")
     h = rel * np.maximum(np.abs(y), FD_MIN_SCALE)
-    jac = np.empty((y.size, y.size))
-    for j in range(y.size):
-        e = np.zeros(y.size)
-        e[j] = h[j]
-        jac[:, j] = (np.asarray(model.vector_field(y + e, speed_m_s), dtype=float)
-                     - np.asarray(model.vector_field(y - e, speed_m_s), dtype=float)) / (2.0 * h[j])
-    return jac, method, rel
+    n = y.size
+    # central differences at h and h/2, all 4n states in one vector_fields call, combined as 2 D(h/2) - D(h)
+    # (one Richardson step): a field with a |.| kink at the state (the creep law's saturation at zero creepage,
+    # i.e. at the centred motion) has a central difference off by O(h), 2e-5 of J at this step, which the
+    # combination cancels; for a smooth field it keeps O(h^2)
+    rows = np.vstack([y + np.diag(scale * h) for scale in (1.0, -1.0, 0.5, -0.5)])
+    rates = np.asarray(model.vector_fields(rows, speed_m_s), dtype=float)
+    coarse = (rates[:n] - rates[n:2 * n]).T / (2.0 * h)
+    fine = (rates[2 * n:3 * n] - rates[3 * n:]).T / h
+    return 2.0 * fine - coarse, method, rel
 
 
 def equilibrium_jacobian(
