@@ -24,6 +24,7 @@ from reports.cli_common import (
     check_positive,
     check_positive_int,
     model_from_args,
+    model_parent,
     parameters_from_args,
     parse_speed_range,
     print_json,
@@ -159,13 +160,16 @@ def _cmd_hunting(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]) -> None:
+    # its own model options, defaulting to the bogie: the other commands' parent is shared, and set_defaults on a
+    # subparser would change the default of the shared action for every command
+    model_options = model_parent()
+    model_options.set_defaults(model="bogie")
     p = sub.add_parser(
         "hunting",
-        parents=parents,
+        parents=[parents[0], model_options],
         help="linear and nonlinear critical speeds of a lateral kind (wheelset, bogie): root locus, Hopf point, "
              "branch of hunting cycles through its fold, ramp method",
     )
-    p.set_defaults(model="bogie")
     p.add_argument("--speeds", default="72:360:1",
                    help="speeds of the root locus [km/h], START:STOP:STEP or a list; the branch stays inside them "
                         "(default 72:360:1)")
