@@ -69,6 +69,7 @@ from comparison.study.metrics import (
 from comparison.study.plan import PlannedTask, StudyPlan, load, signals_of
 from reports.figures import Panel, Series, figure_png, panel_figure, write_panels_csv
 from reports.html_full import full_body
+from reports.html_hunting import hunting_body
 from reports.html_regime import regime_maps_body
 from reports.html_ride import ride_body
 from wagon.files import atomic_open_text, atomic_write_text
@@ -98,6 +99,7 @@ SECTIONS = (
     ("regime-maps", "Regime maps"),
     ("full", "Full 3D wagon"),
     ("ride", "Ride and running safety"),
+    ("hunting", "Hunting and critical speed"),
     ("metrics", "All engine-vs-reference metrics"),
     ("failures", "Failed or unconverged tasks"),
     ("data", "Data files"),
@@ -283,6 +285,7 @@ def _render(
         _section("regime-maps", regime_maps_body(plan, store, figs.add_drawn)),
         _section("full", full_body(plan, store, metrics, figs.add, num, td, table)),
         _section("ride", ride_body(plan, store, metrics, figs.add, num, td, table)),
+        _section("hunting", hunting_body(plan, store, metrics, figs.add, num, td, table)),
         _metrics_section(metrics, plan.config.tested, _fd_steps_body(plan, store)),
         _failures_section(plan, store),
         _data_section(figs.csv_files),  # last: every figure section has added its files

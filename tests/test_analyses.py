@@ -27,7 +27,8 @@ def test_roles_and_metric_families_derive_from_the_registry():
     assert ROLE_ANALYSIS["bf_short"] == ROLE_ANALYSIS["bf_settled"] == "bifurcation"
     assert ROLE_ANALYSIS["orbit_fd"] == "orbit" and "orbit_fd" in DERIVED_ROLES
     assert METRIC_FAMILIES[:2] == ("static", "modes") and len(set(METRIC_FAMILIES)) == len(METRIC_FAMILIES)
-    assert analyses.FAMILY_SECTIONS == {"statistics": "nonlinear", "criteria": "ride", "psd": "ride"}
+    assert analyses.FAMILY_SECTIONS == {"statistics": "nonlinear", "criteria": "ride", "psd": "ride",
+                                        "critical_speeds": "hunting"}
 
 
 def test_a_role_refuses_the_settings_of_another_analysis():

@@ -65,6 +65,9 @@ class HuntingSettings:
         Lateral displacement of the leading wheelset [m] from which the hunting cycle at the ramp's start is reached.
     ramp_transient_s : float
         Time simulated from that disturbance before the ramp starts [s].
+    monodromy : {"auto", "tangent", "fd-central", "fd-forward"}
+        How the branch's monodromies are computed (:func:`comparison.dynamics.orbits.period_map_jacobian`):
+        ``"auto"`` is the exact tangent where the model has one, else central differences.
     """
 
     hopf_amplitude: float = 1.0e-4
@@ -76,6 +79,7 @@ class HuntingSettings:
     ramp_start_above: float = 10.0
     ramp_disturbance: float = 5.0e-3
     ramp_transient_s: float = 10.0
+    monodromy: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("hopf_amplitude", "ds", "state_scale", "speed_scale", "ramp_start_above", "ramp_disturbance",
@@ -173,13 +177,13 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
     hopf = hopf_point(model, float(speeds[i]), float(speeds[i + 1]))
     if not hopf.status.ok:
         return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), hopf.status, hopf.message)
-    start = cycle_from_hopf(model, hopf, cfg.hopf_amplitude)
+    start = cycle_from_hopf(model, hopf, cfg.hopf_amplitude, monodromy=cfg.monodromy)
     if not start.status.ok:
         return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), start.status,
                               f"first cycle of the Hopf branch: {start.message}")
     branch = continue_cycles(model, start, ds=cfg.ds, n_points=cfg.n_points, v_min=float(speeds[0]),
                              v_max=float(speeds[-1]), hopf=hopf, state_scale=cfg.state_scale,
-                             speed_scale=cfg.speed_scale)
+                             speed_scale=cfg.speed_scale, monodromy=cfg.monodromy)
     v_nl = nonlinear_critical_speed(branch)
     folds = [f for f in branch.folds if f.speed < hopf.speed]
     fold_error = float(min(folds, key=lambda f: f.speed).speed_error) if folds and v_nl < hopf.speed else 0.0

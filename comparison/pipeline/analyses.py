@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from comparison.dynamics.hunting import CriticalSpeeds
 from comparison.dynamics.invariants import AttractorInvariants
 from comparison.dynamics.results import BifurcationPoint, LyapunovResult, SignalsResult
 from comparison.pipeline import runners as r
@@ -83,6 +84,8 @@ ANALYSIS_SPECS: tuple[AnalysisSpec, ...] = (
                  section="nonlinear"),
     AnalysisSpec("ride", r.run_ride, r.RideSettings, r.RideResult, roles=("ride",), derived_roles=("ride_floor",),
                  metric_families=("criteria", "psd"), section="ride"),
+    AnalysisSpec("hunting", r.run_hunting, r.HuntingTaskSettings, CriticalSpeeds, roles=("hunting",),
+                 metric_families=("critical_speeds",), section="hunting"),
     AnalysisSpec("rosenstein", r.run_rosenstein, r.RosensteinSettings, r.RosensteinPair, roles=("rosenstein",)),
     AnalysisSpec("settling", r.run_settling, r.SettlingSettings, r.SettlingResult, roles=("settling",)),
     AnalysisSpec("fd_steps", r.run_fd_steps, r.FdStepSettings, r.FdStepResult, derived_roles=("fd_steps",)),

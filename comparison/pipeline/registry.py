@@ -51,6 +51,12 @@ class EngineTolerances:
     # Sperling's index and dQ/Q0 are smooth functionals of the motion (a 0.3 power of a mean square, a minimum
     # force), so they inherit the motion's engine error (time_history, orbit)
     criteria: float = 1.0e-6
+    # the lateral kinds' critical speeds (relative): V_L from a finite-difference Jacobian with one Richardson step
+    # (comparison.dynamics.autonomous.state_jacobian) agrees with the exact one's to ~1e-9; V_NL and the ramp come
+    # from cycles that strike the flange, whose kinks the reference locates and an engine without event location
+    # steps across, off by O(h^2) per crossing (measured ~1e-6 of the motion at h = 1e-4 s,
+    # tests/test_lateral_exudyn.py)
+    critical_speed: float = 1.0e-5
 
     def __post_init__(self) -> None:
         for f in fields(self):

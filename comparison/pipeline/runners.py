@@ -886,3 +886,46 @@ def run_invariants(task: Task, seed: np.ndarray | None) -> TaskOutput:
         perturbation_rel=s.perturbation_rel,
     )
     return TaskOutput(result, result.end_state if result.status.ok else None)
+
+
+@dataclass(frozen=True)
+class HuntingTaskSettings:
+    """The hunting analysis of a lateral kind (:func:`comparison.dynamics.hunting.critical_speeds`) as a task.
+
+    The task's own speed is a placeholder: the analysis runs over ``speed_min_kmh .. speed_max_kmh`` every
+    ``speed_step_kmh`` (the root locus; the branch stays inside); the other fields are
+    :class:`comparison.dynamics.hunting.HuntingSettings`'.
+    """
+
+    speed_min_kmh: float = 72.0
+    speed_max_kmh: float = 360.0
+    speed_step_kmh: float = 1.0
+    n_points: int = 100
+    ds: float = 0.5
+    ramp_decelerations: tuple[float, ...] = (0.5, 0.1)
+    monodromy: str = "auto"
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.speed_min_kmh < self.speed_max_kmh and self.speed_step_kmh > 0.0):
+            raise ValueError(f"hunting speeds: expected 0 < speed_min_kmh < speed_max_kmh and a positive step, got "
+                             f"{self.speed_min_kmh!r}, {self.speed_max_kmh!r}, {self.speed_step_kmh!r}")
+        self.analysis_settings()  # the rest is checked where it is defined
+
+    def speeds_m_s(self) -> np.ndarray:
+        n = int(math.floor((self.speed_max_kmh - self.speed_min_kmh) / self.speed_step_kmh + 1e-9)) + 1
+        return np.array([kmh_to_m_s(self.speed_min_kmh + self.speed_step_kmh * i) for i in range(n)])
+
+    def analysis_settings(self):
+        from comparison.dynamics.hunting import HuntingSettings
+
+        return HuntingSettings(n_points=self.n_points, ds=self.ds, ramp_decelerations=self.ramp_decelerations,
+                               monodromy=self.monodromy)
+
+
+def run_hunting(task: Task, seed: np.ndarray | None) -> TaskOutput:
+    """The critical speeds of a lateral kind over the settings' speeds (docs/analyses.md §11)."""
+    from comparison.dynamics.hunting import critical_speeds
+
+    s: HuntingTaskSettings = task.settings
+    model = task.build_model()
+    return TaskOutput(critical_speeds(model, s.speeds_m_s(), model.layout, s.analysis_settings()), None)

@@ -50,6 +50,7 @@ from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES, engine_spec
 from comparison.pipeline.runners import (
     BifurcationSettings,
     FdStepSettings,
+    HuntingTaskSettings,
     InvariantsSettings,
     LyapunovSettings,
     OrbitSettings,
@@ -610,6 +611,10 @@ class KindSizing:
         The records and orbits of each engine under test.
     run : SignalsSettings
         The record (from static equilibrium, no transient).
+    roles, tested_roles : tuple of RoleRun, optional
+        The roles of both reference kinematics and of each engine under test on this kind, where it has roles of
+        its own (the lateral kinds' hunting); ``None``: the full wagon's (static state, orbits, records) from the
+        speeds above.
     """
 
     kind: str
@@ -618,6 +623,8 @@ class KindSizing:
     tested_run_speeds_kmh: tuple[float, ...] = ()
     tested_orbit_speeds_kmh: tuple[float, ...] = ()
     run: SignalsSettings = SignalsSettings(transient_periods=0, n_periods=51, samples_per_period=32)
+    roles: tuple[RoleRun, ...] | None = None
+    tested_roles: tuple[RoleRun, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -714,8 +721,9 @@ def build_config(
             RoleRun("orbit", nl_grid, s.orbit_baseline),
         )
         random = () if v == REF_PAPER else (static, RoleRun("ride", s.ride_speeds_kmh, s.ride))
-        kinds = tuple(KindRuns(k.kind, (static, RoleRun("orbit", k.orbit_speeds_kmh, s.orbit_baseline),
-                                        RoleRun("signals", k.run_speeds_kmh, k.run))) for k in s.kinds)
+        kinds = tuple(KindRuns(k.kind, k.roles if k.roles is not None else (
+            static, RoleRun("orbit", k.orbit_speeds_kmh, s.orbit_baseline),
+            RoleRun("signals", k.run_speeds_kmh, k.run))) for k in s.kinds)
         return VariantRuns(v, study_solver(v.engine), tuple(linear), nonlinear, random, kinds)
 
     def tested(v: Variant) -> VariantRuns:
@@ -735,8 +743,11 @@ def build_config(
             RoleRun("orbit", s.nonlinear_tested_speeds_kmh, orbit),
         )
         random = (static, RoleRun("ride", s.tested_ride_speeds_kmh, s.ride)) if s.tested_ride_speeds_kmh else ()
-        kinds = tuple(KindRuns(k.kind, (static, RoleRun("signals", k.tested_run_speeds_kmh, k.run),
-                                        RoleRun("orbit", k.tested_orbit_speeds_kmh, orbit))) for k in s.kinds)
+        # an engine runs the kinds its registry entry builds (a kind it does not build is not planned for it)
+        kinds = tuple(KindRuns(k.kind, k.tested_roles if k.tested_roles is not None else (
+            static, RoleRun("signals", k.tested_run_speeds_kmh, k.run),
+            RoleRun("orbit", k.tested_orbit_speeds_kmh, orbit))) for k in s.kinds
+            if k.kind in engine_spec(v.engine).models)
         return VariantRuns(v, study_solver(v.engine), linear, nonlinear, random, kinds, cases=s.tested_cases,
                            nonlinear_models=s.nonlinear_tested_models)
 
@@ -759,7 +770,10 @@ PAPER_FIGURE_SPEEDS_KMH = (70.0, 75.0, 85.0, 100.0, 110.0, 120.0)
 #: Cases of the report: the paper's preset and the two nonlinear cases (the empty wagon at the printed
 #: depth, which keeps contact in the quarter model, and on a 30 mm irregularity: contact loss and chaos).
 REPORT_PRESETS = ("paper", "empty-wagon", "empty-wagon-large-irregularity", "paper-fra-5", "empty-wagon-fra-5",
-                  "paper-antiphase-rails", "paper-right-rail-flat")
+                  "paper-antiphase-rails", "paper-right-rail-flat", "cooperrider", "cooperrider-wheelset")
+#: The lateral kinds' cases (docs/model.md §7): each preset runs its kind alone, the hunting analysis only.
+LATERAL_CASES = (KindCases("bogie", ("cooperrider",), ("cooperrider",)),
+                 KindCases("wheelset", ("cooperrider-wheelset",), ("cooperrider-wheelset",)))
 #: The full 3D wagon: on identical rails (the paper's case: its reduction to the half model) and on the two
 #: unequal-rail presets (roll excited), which only the full model runs.
 FULL_PRESETS = ("paper", "paper-antiphase-rails", "paper-right-rail-flat")
@@ -768,8 +782,10 @@ NONLINEAR_PRESETS = ("empty-wagon", "empty-wagon-large-irregularity")
 #: The random-track cases: the paper's wagon (near linear: the linear prediction must hold) and the empty one
 #: (light wheel loads: contacts open, where the prediction should fail) on FRA class 5 track.
 RANDOM_PRESETS = ("paper-fra-5", "empty-wagon-fra-5")
-#: The quick and tiny studies' cases: one nonlinear case (the contact-loss one) and one random-track case.
-QUICK_PRESETS = ("paper", "empty-wagon-large-irregularity", "paper-fra-5", "paper-antiphase-rails")
+#: The quick and tiny studies' cases: one nonlinear case (the contact-loss one), one random-track case, one with
+#: unequal rails for the full wagon, and the single wheelset (the cheaper lateral kind) for the hunting section.
+QUICK_PRESETS = ("paper", "empty-wagon-large-irregularity", "paper-fra-5", "paper-antiphase-rails",
+                 "cooperrider-wheelset")
 
 
 #: The regime maps of the default report (docs/analyses.md §9), sized for 2 cores: the empty wagon's quarter model over
@@ -784,6 +800,25 @@ DEFAULT_REGIME_MAPS = (
                   VaryAxis.linspace("carbody.mass_kg", 1.5e4, 9.03e5, 4)),
 )
 
+
+def _hunting(settings: HuntingTaskSettings) -> tuple[RoleRun, ...]:
+    return (RoleRun("hunting", (STATIC_PLACEHOLDER_KMH,), settings),)
+
+
+#: The lateral kinds' hunting analysis (docs/analyses.md §11): the bogie over 72-360 km/h, the stiffly held single
+#: wheelset (its Hopf point near 530 km/h) over 360-720 km/h. An engine under test without an exact tangent
+#: continues the branch with forward-difference monodromies at twice the arclength step and 40 points: its
+#: central-difference branch of 100 points took 9.5 min for the bogie (25 copies a monodromy), against the
+#: reference's 20 s; the engines are compared on the critical speeds, which the step does not change.
+LATERAL_SIZING = (
+    KindSizing("bogie", roles=_hunting(HuntingTaskSettings()),
+               tested_roles=_hunting(HuntingTaskSettings(n_points=40, ds=1.0, monodromy="fd-forward"))),
+    KindSizing("wheelset", roles=_hunting(HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0,
+                                                              speed_step_kmh=2.0)),
+               tested_roles=_hunting(HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0,
+                                                         speed_step_kmh=2.0, n_points=40, ds=1.0,
+                                                         monodromy="fd-forward"))),
+)
 
 #: The default study's size (see :func:`default_config`).
 DEFAULT_SIZING = Sizing(
@@ -836,7 +871,7 @@ DEFAULT_SIZING = Sizing(
         # an engine under test shoots the full wagon's orbit at one speed: Exudyn's FD shooting of 17 DOF over
         # 69 copies takes minutes there (benchmarks workload 8; the study's stored wall_s), the reference's 0.4 s
         tested_orbit_speeds_kmh=(100.0,),
-    ),),
+    ), *LATERAL_SIZING),
 )
 
 
@@ -851,12 +886,22 @@ def default_config() -> StudyConfig:
     return build_config(
         "default", tuple(Case(p, load_preset(p)) for p in REPORT_PRESETS), ("quarter", "half"), DEFAULT_SIZING,
         nonlinear_cases=NONLINEAR_PRESETS, random_cases=RANDOM_PRESETS,
-        kind_cases=(KindCases(FULL_KIND, FULL_PRESETS, FULL_ONLY_PRESETS),), regime_maps=DEFAULT_REGIME_MAPS,
+        kind_cases=(KindCases(FULL_KIND, FULL_PRESETS, FULL_ONLY_PRESETS), *LATERAL_CASES),
+        regime_maps=DEFAULT_REGIME_MAPS,
     )
 
 
-#: The quick and tiny studies' full wagon: on identical rails in the paper case, alone on antiphase rails.
-QUICK_KIND_CASES = (KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("paper-antiphase-rails",)),)
+#: The quick and tiny studies' full wagon: on identical rails in the paper case, alone on antiphase rails; and the
+#: single wheelset's hunting.
+QUICK_KIND_CASES = (KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("paper-antiphase-rails",)),
+                    LATERAL_CASES[1])
+
+#: The quick and tiny studies' wheelset: 20 cycles of the branch and one ramp (measured on 2 cores: 0.6 s on the
+#: reference, 16 s on Exudyn with forward-difference monodromies).
+_QUICK_WHEELSET = HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0, speed_step_kmh=4.0, n_points=20,
+                                      ds=1.0, ramp_decelerations=(0.5,))
+QUICK_LATERAL_SIZING = KindSizing("wheelset", roles=_hunting(_QUICK_WHEELSET), tested_roles=_hunting(
+    dataclasses.replace(_QUICK_WHEELSET, monodromy="fd-forward")))
 
 #: The quick study's size: the default's on coarser grids and shorter runs.
 QUICK_SIZING = dataclasses.replace(
@@ -885,12 +930,12 @@ QUICK_SIZING = dataclasses.replace(
     signals=SignalsSettings(transient_periods=20, n_periods=16, samples_per_period=32),
     signals_orbit=SignalsSettings(transient_periods=0, n_periods=16, samples_per_period=32),
     settling=SettlingSettings(duration_s=400.0, max_points=300),
-    tested_cases=("paper", "empty-wagon-large-irregularity", "paper-fra-5"),
+    tested_cases=("paper", "empty-wagon-large-irregularity", "paper-fra-5", "cooperrider-wheelset"),
     ride_speeds_kmh=(100.0,),
     tested_ride_speeds_kmh=(100.0,),
     ride=RideSettings(duration_s=35.0, transient_s=5.0),
     # Exudyn's full-wagon orbit alone takes minutes: the default report's, not the quick one's (nor the tests')
-    kinds=(KindSizing(FULL_KIND, orbit_speeds_kmh=(100.0,), run_speeds_kmh=(100.0,)),),
+    kinds=(KindSizing(FULL_KIND, orbit_speeds_kmh=(100.0,), run_speeds_kmh=(100.0,)), QUICK_LATERAL_SIZING),
 )
 
 
@@ -917,7 +962,7 @@ TINY_SIZING = dataclasses.replace(
     tested_grid_kmh=(100.0,),
     lyapunov_grid_kmh=(100.0,),
     figure_speeds_kmh=(100.0,),
-    tested_cases=("paper",),
+    tested_cases=("paper", "cooperrider-wheelset"),
     nonlinear_grid_kmh=(170.0,),
     nonlinear_tested_speeds_kmh=(170.0,),
     nonlinear_lyapunov_speeds_kmh=(170.0,),
@@ -933,7 +978,7 @@ TINY_SIZING = dataclasses.replace(
     ride_speeds_kmh=(100.0,),
     tested_ride_speeds_kmh=(),
     ride=RideSettings(duration_s=25.0, transient_s=5.0),
-    kinds=(KindSizing(FULL_KIND, orbit_speeds_kmh=(100.0,)),),
+    kinds=(KindSizing(FULL_KIND, orbit_speeds_kmh=(100.0,)), QUICK_LATERAL_SIZING),
 )
 
 

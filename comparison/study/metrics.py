@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from comparison.dynamics.criteria import RideCriteria
+from comparison.dynamics.hunting import CriticalSpeeds
 from comparison.dynamics.invariants import (
     FLOOR_FACTOR,
     MIN_FLOOR_RUNS,
@@ -62,7 +63,8 @@ from comparison.study.config import (
     engine_comparison,
 )
 from comparison.study.plan import PlannedTask, StudyPlan, load, signals_of
-from wagon.model import dof_names
+from wagon.layout import LATERAL_KINDS
+from wagon.model import dof_names, m_s_to_kmh
 
 # -- tolerances (value <= tolerance passes) -------------------------------------------------------
 
@@ -91,6 +93,9 @@ MODELLING_TOL = {
     "orbit": 1.0e-2,
     "floquet": 1.0e-2,
     "criteria": 1.0e-2,
+    # the lateral kinds' yaw angles are ~10 mrad on the hunting cycles, so the small-angle kinematics is off by
+    # ~theta^2 ~ 1e-4 in their forces; the critical speeds, a smooth functional of the cycles, by no more
+    "critical_speed": 1.0e-4,
 }
 
 #: MLE differences pass when within MLE_SIGMAS (comparison.dynamics.invariants) combined standard errors
@@ -295,13 +300,61 @@ def compute_metrics(plan: StudyPlan, store: ResultStore) -> list[Metric]:
             for comp in c.comparisons:
                 if comp.test not in variants or comp.baseline not in variants:
                     continue
-                out += _metrics_one(plan, store, case.name, model, comp.name, comp.test, comp.baseline)
+                one = _hunting_metrics if model in LATERAL_KINDS else _metrics_one
+                out += one(plan, store, case.name, model, comp.name, comp.test, comp.baseline)
             if plan.select(case=case.name, model=model, variant=REF_EXACT, role="orbit_fd"):
                 out += _fd_method_metrics(plan, store, case.name, model)
             out += _prediction_metrics(plan, store, case.name, model)
         if case.name in c.cases_of_kind(FULL_KIND):
             out += _reduction_metrics(plan, store, case.name)
     return out
+
+
+def _hunting_metrics(
+    plan: StudyPlan, store: ResultStore, case: str, model: str, comparison: str, test: Variant, base: Variant
+) -> list[Metric]:
+    """A lateral kind's critical speeds (docs/analyses.md §11) of ``test`` against ``base``, relative: ``V_L``
+    and its frequency, ``V_NL``, each ramp estimate; and whether both find the Hopf point sub- or supercritical."""
+    rows: list[Metric] = []
+    tol = tolerance_of(comparison, "critical_speed")
+
+    def get(v: Variant) -> CriticalSpeeds | None:
+        return ok_result(store, (plan.select(case=case, model=model, variant=v, role="hunting") or [None])[0],
+                         CriticalSpeeds)
+
+    a, b = get(test), get(base)
+
+    def add(name: str, value: float, detail: str, tolerance: float = tol, unit: str = "-") -> None:
+        rows.append(Metric(case, model, comparison, "critical_speeds", name, math.nan, float(value), tolerance, unit,
+                           verdict_of(value, tolerance, comparison), detail, test.label, base.label))
+
+    def relative(x: float, y: float) -> float:
+        return abs(x - y) / abs(y) if math.isfinite(x) and math.isfinite(y) and y != 0.0 else math.nan
+
+    def kmh(v: float) -> str:
+        return f"{m_s_to_kmh(v):.6g} km/h" if math.isfinite(v) else "none"
+
+    if a is None or b is None:
+        for name in ("|dV_L| / V_L", "|dV_NL| / V_NL"):
+            add(name, math.nan, "task missing or failed")
+        return rows
+    add("|dV_L| / V_L (linear critical speed)", relative(a.linear_critical_speed, b.linear_critical_speed),
+        f"{kmh(a.linear_critical_speed)} against {kmh(b.linear_critical_speed)}")
+    if a.hopf is not None and b.hopf is not None:
+        add("|df| / f (frequency at V_L)", relative(a.hopf.frequency_hz, b.hopf.frequency_hz),
+            f"{a.hopf.frequency_hz:.6g} Hz against {b.hopf.frequency_hz:.6g} Hz")
+    add("|dV_NL| / V_NL (nonlinear critical speed)", relative(a.nonlinear_critical_speed, b.nonlinear_critical_speed),
+        f"{kmh(a.nonlinear_critical_speed)} against {kmh(b.nonlinear_critical_speed)}")
+    add("criticality of the Hopf point (0: the same)", float(a.subcritical != b.subcritical),
+        f"{'sub' if a.subcritical else 'super'}critical against {'sub' if b.subcritical else 'super'}critical",
+        tolerance=0.5)
+    ramps_b = {r.deceleration: r for r in b.ramps}
+    for ra in a.ramps:
+        rb = ramps_b.get(ra.deceleration)
+        value = relative(ra.critical_speed, rb.critical_speed) if rb is not None else math.nan
+        add(f"|dV_ramp| / V_ramp (ramp at {ra.deceleration:g} m/s^2)", value,
+            f"{kmh(ra.critical_speed)} against {kmh(rb.critical_speed) if rb is not None else 'none'}")
+    return rows
 
 
 def _fd_method_metrics(plan: StudyPlan, store: ResultStore, case: str, model: str) -> list[Metric]:
