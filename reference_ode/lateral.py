@@ -33,6 +33,7 @@ from wagon.model import (
     Trajectory,
     WagonShape,
     check_speed,
+    flow_inputs,
     kmh_to_m_s,
     max_speed_kmh,
 )
@@ -202,11 +203,7 @@ class LateralReferenceModel(WagonShape):
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
         """Each row of ``y0s`` (k, 2n) over ``duration`` independently; failed rows are NaN."""
         speed = check_lateral_speed(speed_m_s)
-        y0s = np.ascontiguousarray(np.atleast_2d(y0s), dtype=float)
-        if y0s.ndim != 2 or y0s.shape[1] != 2 * self.n_dof:
-            raise ValueError(f"y0s: expected shape (k, {2 * self.n_dof}), got {y0s.shape}")
-        if not (duration >= 0.0 and np.isfinite(duration)):
-            raise ValueError(f"duration: expected a finite time >= 0 [s], got {duration!r}")
+        y0s = flow_inputs(y0s, duration, self.n_dof)
         n_steps, last = self._grid(float(duration))
         out = np.empty_like(y0s)
         codes = integrate.flow_rows(lateral_kernels.rhs, lateral_kernels.kinks,

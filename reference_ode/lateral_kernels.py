@@ -115,6 +115,15 @@ def _end(y, nd, iy, ip, xc, e, d, exact):
     return xc + e - d * psi, yy + e * psi + d, -d * pd, yd + e * pd, e, d, pd
 
 
+@numba.njit(cache=True, inline="always")
+def _wheelset_row(y, p, r, nd, speed):
+    """:func:`wagon.creep.wheelset_creep` of the wheelset whose parameter row starts at ``p[r]``."""
+    iy = int(p[r])
+    ip = int(p[r + 1])
+    return _creep(y[iy], y[ip], y[nd + iy], y[nd + ip], speed, p[r + 2], p[r + 3], p[r + 4], p[r + 5], p[r + 6],
+                  p[r + 7])
+
+
 @numba.njit(cache=True)
 def evaluate(t, y, p, out, J, want_jacobian):
     """``dy/dt`` into ``out`` (2 n_dof) and, if ``want_jacobian``, ``d(dy/dt)/dy`` into ``J``; module docstring."""
@@ -191,8 +200,7 @@ def evaluate(t, y, p, out, J, want_jacobian):
         r = ow + WHEELSET * w
         iy = int(p[r])
         ip = int(p[r + 1])
-        res = _creep(y[iy], y[ip], y[nd + iy], y[nd + ip], speed, p[r + 2], p[r + 3], p[r + 4], p[r + 5], p[r + 6],
-                     p[r + 7])
+        res = _wheelset_row(y, p, r, nd, speed)
         k0 = p[r + 8]
         clearance = p[r + 9]
         kink = int(p[r + 10])
@@ -244,9 +252,7 @@ def creep_forces(t, y, p, out):
     for w in range(nw):
         r = ow + WHEELSET * w
         iy = int(p[r])
-        ip = int(p[r + 1])
-        res = _creep(y[iy], y[ip], y[nd + iy], y[nd + ip], speed, p[r + 2], p[r + 3], p[r + 4], p[r + 5], p[r + 6],
-                     p[r + 7])
+        res = _wheelset_row(y, p, r, nd, speed)
         out[2 * w, 0], out[2 * w, 1] = res[10], res[12]
         out[2 * w + 1, 0], out[2 * w + 1, 1] = res[11], res[13]
         k0 = p[r + 8]

@@ -76,6 +76,7 @@ from wagon.model import (
     check_speed,
     check_static_equilibrium,
     dof_names,
+    flow_inputs,
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
@@ -409,11 +410,7 @@ class ReferenceModel(WagonShape):
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
         """Each row of ``y0s`` (k, 2n) from ``t0`` to ``t0 + duration`` independently; failed rows are NaN."""
         speed = check_speed(speed_m_s)
-        y0s = np.ascontiguousarray(np.atleast_2d(y0s), dtype=float)
-        if y0s.ndim != 2 or y0s.shape[1] != 2 * self.n_dof:
-            raise ValueError(f"y0s: expected shape (k, {2 * self.n_dof}), got {y0s.shape}")
-        if not (duration >= 0.0 and np.isfinite(duration)):
-            raise ValueError(f"duration: expected a finite time >= 0 [s], got {duration!r}")
+        y0s = flow_inputs(y0s, duration, self.n_dof)
         self._check_reach(float(t0) + float(duration), speed)
         out = np.empty_like(y0s)
         if self.solver.method == "dop853":

@@ -58,6 +58,20 @@ def _branch_series(result: CriticalSpeeds, v: Variant, watch: int) -> list[Serie
     return out
 
 
+def _brute_series(result: CriticalSpeeds, v: Variant, watch: int) -> list[Series]:
+    """Where each brute-force start went: half the peak-to-peak of its record (the centred motion's 0 for a start
+    that came to rest), the small starts and the hunting starts apart."""
+    out = []
+    for start, (marker, what) in enumerate((("o", "small start"), ("x", "hunting start"))):
+        runs = [a for a in result.attractors[start::2] if a.status.ok]
+        if runs:
+            out.append(Series(f"{v.label} brute force ({what})", v.label,
+                              np.array([m_s_to_kmh(a.speed) for a in runs]),
+                              np.array([0.5 * MM_PER_M * a.peak_to_peak[watch] for a in runs]), kind="points",
+                              marker=marker))
+    return out
+
+
 def _row(v: Variant, r: CriticalSpeeds | None, td, num) -> str:
     if r is None:
         return td(v.label) + td("task missing or failed", "") * 1 + "".join(td("") for _ in range(7))
@@ -105,7 +119,7 @@ def hunting_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add
             if r is None:
                 continue
             locus_panels.append(_locus_series(r, v))
-            branch_series += _branch_series(r, v, watch)
+            branch_series += _branch_series(r, v, watch) + _brute_series(r, v, watch)
         base = next((r for r in results.values() if r is not None), None)
         if base is not None and np.asarray(base.root_locus.frequency_hz).size:
             v0 = float(base.root_locus.speeds[0])
@@ -124,6 +138,35 @@ def hunting_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add
                    hlines=(MM_PER_M * clearance,))],
             f"{case}: root locus and the branch of cycles from the Hopf point (stable solid, unstable dashed); the "
             f"horizontal line on the right is the flange clearance ({MM_PER_M * clearance:g} mm).")
+        portraits = [Series(f"{v.label} at {m_s_to_kmh(r.portrait_speed):.4g} km/h", v.label,
+                            MM_PER_M * np.asarray(r.portrait_y)[:, watch],
+                            MM_PER_M * np.asarray(r.portrait_y)[:, lay.n_dof + watch])
+                     for v, r in results.items() if r is not None and np.asarray(r.portrait_y).size]
+        if portraits:
+            top = max(float(np.max(np.abs(s.y))) for s in portraits)
+            band = [Series("flange clearance" if i == 0 else "", "", np.array([x, x]), np.array([-top, top]),
+                           linestyle=":") for i, x in enumerate((-MM_PER_M * clearance, MM_PER_M * clearance))]
+            body += add_figure(
+                f"hunting-portrait-{case}",
+                [Panel("phase portrait of the stable hunting cycle", f"{lay.dof_names[watch]} [mm]",
+                       f"{lay.dof_names[watch]}_dot [mm/s]", tuple(portraits + band))],
+                f"{case}: one period of the stable hunting cycle nearest V_L + 10 m/s, each variant's own; the dotted "
+                "lines are the flange clearance: beyond them the flange is struck.", ncols=1)
+        brute = [(v, a) for v, r in results.items() if r is not None for a in r.attractors]
+        if brute:
+            body += table(["variant", "speed [km/h]", "start", "reached", "half peak-to-peak [mm]"],
+                          [td(v.label) + num(m_s_to_kmh(a.speed)) + td("small" if i % 2 == 0 else "hunting")
+                           + td(a.kind) + num(0.5 * MM_PER_M * a.peak_to_peak[watch])
+                           for i, (v, a) in enumerate(brute)],
+                          caption=f"Brute force: from a {MM_PER_M * 1e-4:g} mm disturbance and from the stable "
+                                  "hunting cycle nearest each speed, after a 40 s transient, what each start reaches "
+                                  "(irregular: neither at rest nor periodic in the 2 s record, e.g. still decaying "
+                                  "near the Hopf point, where the centred motion's damping tends to 0).")
+        exponents = [(v, e) for v, r in results.items() if r is not None for e in r.lyapunov]
+        if exponents:
+            body += "<p>Largest Lyapunov exponents of the irregular motions that strike the flange: " + ", ".join(
+                f"{html.escape(v.label)} {m_s_to_kmh(e.speed):.4g} km/h: {e.mle_per_s:.3g} 1/s" for v, e in exponents
+            ) + ".</p>"
         rows = [td(m.comparison) + td(m.name) + num(m.value) + num(m.tolerance) + td(m.verdict.upper())
                 + td(html.escape(m.detail)) for m in metrics if m.case == case and m.model == model]
         if rows:

@@ -46,6 +46,20 @@ def test_the_cooperrider_bogie_hunts_below_its_linear_critical_speed():
     errors = [v_nl - r.critical_speed for r in ramps]
     assert all(r.status.ok and r.died for r in ramps)
     assert 0.0 < errors[0] < errors[1]  # a slow passage through the fold is delayed, less so the slower it is
+    # bistability between the fold and the Hopf point: a small disturbance does not start hunting, a hunting start
+    # keeps hunting; below the fold both come to rest
+    small, hunting = result.attractors[0::2], result.attractors[1::2]
+    inside = [i for i, a in enumerate(small) if v_nl < a.speed < v_l]
+    assert inside
+    for i in inside:
+        assert 0.5 * small[i].peak_to_peak[0] < 0.1 * clearance
+        assert hunting[i].kind == "periodic" and 0.5 * hunting[i].peak_to_peak[0] > clearance
+    below = [i for i, a in enumerate(small) if a.speed < v_nl - 1.0]
+    assert below and all(small[i].kind == hunting[i].kind == "equilibrium" for i in below)
+    # the phase portrait is one period of a stable cycle that strikes the flange, closed on itself
+    portrait = np.asarray(result.portrait_y)
+    assert portrait.shape == (200, 12) and np.max(np.abs(portrait[:, 0])) > clearance
+    np.testing.assert_allclose(portrait[-1], portrait[0], rtol=0, atol=1e-8)
 
 
 def test_a_speed_range_without_a_hopf_point_is_a_status():

@@ -598,6 +598,17 @@ def check_static_equilibrium(eq: StaticEquilibrium, params: WagonParameters, mod
     )
 
 
+def flow_inputs(y0s: np.ndarray, duration: float, n_dof: int) -> np.ndarray:
+    """``y0s`` as a C-contiguous float array of shape (k, 2 n_dof); ``ValueError`` naming ``y0s`` or ``duration``
+    (a finite time >= 0 [s]) otherwise: the input check of every engine's ``flow``."""
+    y0s = np.ascontiguousarray(np.atleast_2d(y0s), dtype=float)
+    if y0s.ndim != 2 or y0s.shape[1] != 2 * n_dof:
+        raise ValueError(f"y0s: expected shape (k, {2 * n_dof}), got {y0s.shape}")
+    if not (duration >= 0.0 and np.isfinite(duration)):
+        raise ValueError(f"duration: expected a finite time >= 0 [s], got {duration!r}")
+    return y0s
+
+
 def check_finite_state(y: np.ndarray) -> tuple[Status, str]:
     """Classify a state (or array of states) as SUCCESS or BLOWUP."""
     y = np.asarray(y)

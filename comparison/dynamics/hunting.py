@@ -7,7 +7,11 @@ kinds, docs/model.md §7), the sequence a railway dynamicist runs by hand:
 2. the branch of cycles born there, continued in speed through its folds (§11.3): ``V_NL`` is its lowest fold
    below ``V_L``, or ``V_L`` when the branch leaves to higher speeds (a supercritical Hopf point);
 3. the ramp method from a hunting cycle at ``V_L + ramp_start_above`` for each deceleration (§11.5), with the
-   watched coordinate the leading wheelset's lateral displacement and the threshold its flange clearance.
+   watched coordinate the leading wheelset's lateral displacement and the threshold its flange clearance;
+4. brute force around the critical speeds (§11.6): from a small and a large disturbance of that coordinate at a
+   few speeds, which attractor each start reaches (bistability between ``V_NL`` and ``V_L``), with Benettin's
+   largest exponent where the motion is irregular;
+5. one period of the stable hunting cycle nearest ``V_L + ramp_start_above``, sampled (its phase portrait).
 
 Everything is SI (speeds in m/s); the command line (``wagon-study hunting``) converts at its edge.
 """
@@ -21,13 +25,17 @@ from typing import ClassVar
 import numpy as np
 
 from comparison.dynamics.autonomous import (
+    AttractorResult,
+    AutonomousLyapunov,
     CycleBranch,
     HopfPoint,
     RampResult,
     RootLocus,
+    attractor_from,
     continue_cycles,
     cycle_from_hopf,
     hopf_point,
+    largest_lyapunov,
     nonlinear_critical_speed,
     ramp_critical_speed,
     root_locus,
@@ -65,6 +73,23 @@ class HuntingSettings:
         Lateral displacement of the leading wheelset [m] from which the hunting cycle at the ramp's start is reached.
     ramp_transient_s : float
         Time simulated from that disturbance before the ramp starts [s].
+    brute_speeds : int
+        Speeds of the brute force, evenly over ``[min(V_NL, V_L) - brute_margin, V_L + brute_margin]``.
+    brute_margin : float
+        [m/s].
+    brute_small, brute_large : float
+        The small disturbance of the watched coordinate [m], 0.1 mm (inside the linear range); the large start is
+        the section state of the branch's stable hunting cycle nearest the speed (railway practice: does hunting,
+        once started, persist here?), or ``brute_large`` [m] of the coordinate where the branch has no stable
+        cycle. A large displacement of one coordinate alone is no hunting start: 12 mm of the leading wheelset
+        at 45.24 m/s on the cooperrider bogie, between V_NL and V_L, decays (measured), the basin's boundary
+        being the unstable cycle's stable manifold in all 12 dimensions.
+    brute_transient_s, brute_record_s : float
+        Time before classifying, and the record classified [s]. Near the Hopf point the centred motion decays
+        at ``|Re lambda| -> 0`` (0.06 1/s at 43.7 m/s on the cooperrider bogie): a start there is still decaying
+        after any fixed transient and is classified ``irregular``, which the report says.
+    portrait_samples : int
+        Samples of the phase portrait's period.
     monodromy : {"auto", "tangent", "fd-central", "fd-forward"}
         How the branch's monodromies are computed (:func:`comparison.dynamics.orbits.period_map_jacobian`):
         ``"auto"`` is the exact tangent where the model has one, else central differences.
@@ -79,16 +104,26 @@ class HuntingSettings:
     ramp_start_above: float = 10.0
     ramp_disturbance: float = 5.0e-3
     ramp_transient_s: float = 10.0
+    brute_speeds: int = 5
+    brute_margin: float = 2.0
+    brute_small: float = 1.0e-4
+    brute_large: float = 1.2e-2
+    brute_transient_s: float = 40.0
+    brute_record_s: float = 2.0
+    portrait_samples: int = 200
     monodromy: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("hopf_amplitude", "ds", "state_scale", "speed_scale", "ramp_start_above", "ramp_disturbance",
-                     "ramp_transient_s"):
+                     "ramp_transient_s", "brute_margin", "brute_small", "brute_large", "brute_transient_s",
+                     "brute_record_s"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f"hunting.{name}: expected a positive finite number, got {value!r}")
-        if isinstance(self.n_points, bool) or not isinstance(self.n_points, int) or self.n_points < 2:
-            raise ValueError(f"hunting.n_points: expected an integer >= 2, got {self.n_points!r}")
+        for name, least in (("n_points", 2), ("brute_speeds", 0), ("portrait_samples", 8)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ValueError(f"hunting.{name}: expected an integer >= {least}, got {value!r}")
         rates = tuple(self.ramp_decelerations)
         if not all(isinstance(r, (int, float)) and math.isfinite(r) and r > 0.0 for r in rates):
             raise ValueError(f"hunting.ramp_decelerations: expected positive finite rates [m/s^2], got {rates!r}")
@@ -119,11 +154,20 @@ class CriticalSpeeds(AnalysisResult):
         The located fold's own speed error [m/s] (0 when ``V_NL = V_L``; NaN without a branch).
     ramps : tuple of RampResult
         One per deceleration of the settings.
+    attractors : tuple of AttractorResult
+        The brute force: at each of its speeds, the small start's then the large start's.
+    lyapunov : tuple of AutonomousLyapunov
+        Benettin's largest exponent of each irregular attractor (none where every motion is periodic or at rest).
+    portrait_speed : float
+        Speed of the phase portrait's cycle [m/s] (NaN without a stable cycle).
+    portrait_t, portrait_y : ndarray, shapes (n,), (n, 2 n_dof)
+        One period of it from its section state (empty without one).
     status : Status
     message : str
     """
 
     result_type: ClassVar[str] = "critical_speeds"
+    array_shapes: ClassVar[dict[str, tuple[str, ...]]] = {"portrait_t": ("n",), "portrait_y": ("n", "2n_dof")}
 
     root_locus: RootLocus
     hopf: HopfPoint | None
@@ -133,6 +177,11 @@ class CriticalSpeeds(AnalysisResult):
     subcritical: bool
     fold_speed_error: float
     ramps: tuple[RampResult, ...]
+    attractors: tuple[AttractorResult, ...]
+    lyapunov: tuple[AutonomousLyapunov, ...]
+    portrait_speed: float
+    portrait_t: np.ndarray
+    portrait_y: np.ndarray
     status: Status
     message: str = ""
 
@@ -171,16 +220,18 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
     nan = math.nan
     i = _first_crossing(locus)
     if i is None:
-        return CriticalSpeeds(locus, None, None, nan, nan, False, nan, (), Status.SOLVER_FAILURE,
+        return CriticalSpeeds(locus, None, None, nan, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model),
+                              Status.SOLVER_FAILURE,
                               f"no Hopf point in {speeds[0]:.6g}-{speeds[-1]:.6g} m/s: the largest real part of the "
                               "centred motion's eigenvalues does not turn positive there")
     hopf = hopf_point(model, float(speeds[i]), float(speeds[i + 1]))
     if not hopf.status.ok:
-        return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), hopf.status, hopf.message)
+        return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model),
+                              hopf.status, hopf.message)
     start = cycle_from_hopf(model, hopf, cfg.hopf_amplitude, monodromy=cfg.monodromy)
     if not start.status.ok:
-        return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), start.status,
-                              f"first cycle of the Hopf branch: {start.message}")
+        return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model),
+                              start.status, f"first cycle of the Hopf branch: {start.message}")
     branch = continue_cycles(model, start, ds=cfg.ds, n_points=cfg.n_points, v_min=float(speeds[0]),
                              v_max=float(speeds[-1]), hopf=hopf, state_scale=cfg.state_scale,
                              speed_scale=cfg.speed_scale, monodromy=cfg.monodromy)
@@ -204,5 +255,64 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
             ramps.append(ramp)
             if not ramp.status.ok and status.ok:
                 status, message = ramp.status, f"ramp at {rate:g} m/s^2: {ramp.message}"
+    attractors, exponents = _brute_force(model, speeds, hopf.speed, v_nl, watch, clearance, branch, cfg)
+    portrait = _portrait(model, branch, hopf.speed + cfg.ramp_start_above, cfg.portrait_samples)
+    if not portrait[3].ok and status.ok:
+        status, message = portrait[3], f"phase portrait: {portrait[4]}"
     return CriticalSpeeds(locus, hopf, branch, float(hopf.speed), float(v_nl), subcritical, fold_error, tuple(ramps),
-                          status, message)
+                          attractors, exponents, portrait[0], portrait[1], portrait[2], status, message)
+
+
+def _NO_PORTRAIT(model: AutonomousModel) -> tuple[np.ndarray, np.ndarray]:
+    return np.zeros(0), np.zeros((0, 2 * model.n_dof))
+
+
+#: Benettin's run on an irregular attractor: 20 s after its brute-force record, renormalised every 0.05 s (a
+#: hunting period is 0.1-0.4 s), from a separation of 1e-8 (SI).
+LYAPUNOV_DURATION_S = 20.0
+LYAPUNOV_RENORM_S = 0.05
+
+
+def _brute_force(model: AutonomousModel, speeds: np.ndarray, v_l: float, v_nl: float, watch: int, clearance: float,
+                 branch: CycleBranch, cfg: HuntingSettings
+                 ) -> tuple[tuple[AttractorResult, ...], tuple[AutonomousLyapunov, ...]]:
+    """The brute force of the module docstring. The centred motion counts as reached when every component stays
+    within the small disturbance (SI) over the record; Benettin's exponent is computed for an irregular motion
+    that strikes the flange (peak-to-peak beyond twice the clearance), where chaos is possible, not for a start
+    still decaying towards the centre."""
+    if cfg.brute_speeds == 0:
+        return (), ()
+    low = max(float(speeds[0]), min(v_nl, v_l) - cfg.brute_margin)
+    high = min(float(speeds[-1]), v_l + cfg.brute_margin)
+    attractors: list[AttractorResult] = []
+    exponents: list[AutonomousLyapunov] = []
+    stable = [c for c in branch.cycles if c.stable]
+    for v in np.linspace(low, high, cfg.brute_speeds):
+        small = model.equilibrium(float(v))
+        small[watch] += cfg.brute_small
+        if stable:
+            large = min(stable, key=lambda c: abs(c.speed - v)).state.copy()
+        else:
+            large = model.equilibrium(float(v))
+            large[watch] += cfg.brute_large
+        for y0 in (small, large):
+            found = attractor_from(model, float(v), y0, transient_s=cfg.brute_transient_s, record_s=cfg.brute_record_s,
+                                   coordinate_index=watch, equilibrium_tol=cfg.brute_small)
+            attractors.append(found)
+            if found.status.ok and found.kind == "irregular" and found.peak_to_peak[watch] > 2.0 * clearance:
+                exponents.append(largest_lyapunov(model, float(v), found.end_state, transient_s=0.0,
+                                                  duration_s=LYAPUNOV_DURATION_S, renorm_s=LYAPUNOV_RENORM_S))
+    return tuple(attractors), tuple(exponents)
+
+
+def _portrait(model: AutonomousModel, branch: CycleBranch, speed: float, n_samples: int
+              ) -> tuple[float, np.ndarray, np.ndarray, Status, str]:
+    """One period of the branch's stable cycle nearest ``speed``, sampled from its section state."""
+    stable = [c for c in branch.cycles if c.stable]
+    if not stable:
+        t, y = _NO_PORTRAIT(model)
+        return math.nan, t, y, Status.SUCCESS, ""
+    cycle = min(stable, key=lambda c: abs(c.speed - speed))
+    t = np.linspace(0.0, cycle.period_s, n_samples)
+    run = model.simulate(cycle.state, t, cycle.speed)
+    return float(cycle.speed), run.t, run.y, run.status, run.message

@@ -809,15 +809,17 @@ def _hunting(settings: HuntingTaskSettings) -> tuple[RoleRun, ...]:
 #: wheelset (its Hopf point near 530 km/h) over 360-720 km/h. An engine under test without an exact tangent
 #: continues the branch with forward-difference monodromies at twice the arclength step and 40 points: its
 #: central-difference branch of 100 points took 9.5 min for the bogie (25 copies a monodromy), against the
-#: reference's 20 s; the engines are compared on the critical speeds, which the step does not change.
+#: reference's 20 s; the engines are compared on the critical speeds, which the step does not change. Its brute force
+#: runs at 3 speeds instead of 5 (each start 42 s of motion: about 20 s of Exudyn's bogie).
 LATERAL_SIZING = (
     KindSizing("bogie", roles=_hunting(HuntingTaskSettings()),
-               tested_roles=_hunting(HuntingTaskSettings(n_points=40, ds=1.0, monodromy="fd-forward"))),
+               tested_roles=_hunting(HuntingTaskSettings(n_points=40, ds=1.0, monodromy="fd-forward",
+                                                         brute_speeds=3))),
     KindSizing("wheelset", roles=_hunting(HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0,
                                                               speed_step_kmh=2.0)),
                tested_roles=_hunting(HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0,
                                                          speed_step_kmh=2.0, n_points=40, ds=1.0,
-                                                         monodromy="fd-forward"))),
+                                                         monodromy="fd-forward", brute_speeds=3))),
 )
 
 #: The default study's size (see :func:`default_config`).
@@ -899,7 +901,7 @@ QUICK_KIND_CASES = (KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("p
 #: The quick and tiny studies' wheelset: 20 cycles of the branch and one ramp (measured on 2 cores: 0.6 s on the
 #: reference, 16 s on Exudyn with forward-difference monodromies).
 _QUICK_WHEELSET = HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0, speed_step_kmh=4.0, n_points=20,
-                                      ds=1.0, ramp_decelerations=(0.5,))
+                                      ds=1.0, ramp_decelerations=(0.5,), brute_speeds=2)
 QUICK_LATERAL_SIZING = KindSizing("wheelset", roles=_hunting(_QUICK_WHEELSET), tested_roles=_hunting(
     dataclasses.replace(_QUICK_WHEELSET, monodromy="fd-forward")))
 
