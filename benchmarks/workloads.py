@@ -23,6 +23,7 @@ import numpy as np
 from benchmarks.core import Row, Target, ratio_or_none
 from benchmarks.workload_executor import workload_executor
 from benchmarks.workload_full import workload_full
+from benchmarks.workload_hunting import workload_hunting
 from comparison.pipeline.registry import trajectory_solver
 from wagon.units import KMH_PER_M_S, kmh_to_m_s
 
@@ -797,4 +798,5 @@ WORKLOADS = {
     6: ("wagon-study report", workload_report),
     7: ("executors: local pool vs Dask", workload_executor),
     8: ("full 3D wagon beside the half one", workload_full),
+    9: ("hunting: root locus, cycles, branch", workload_hunting),
 }

@@ -72,42 +72,67 @@ def _rk4(f, t, y, p, h, out, k1, k2, k3, k4, tmp):
         out[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
+@numba.njit(cache=True, inline="always")
+def _jq(J, Q, out):
+    """``out = J @ Q`` skipping ``J``'s zeros: a mechanical system's Jacobian ``[[0, I], [A, B]]`` is mostly zeros,
+    and at these sizes (n = 4-12) a loop beats a BLAS call's overhead."""
+    n, m = Q.shape
+    for i in range(n):
+        for j in range(m):
+            out[i, j] = 0.0
+        for k in range(n):
+            a = J[i, k]
+            if a != 0.0:
+                for j in range(m):
+                    out[i, j] += a * Q[k, j]
+
+
 @numba.njit(cache=True)
-def _rk4_tangent(f, jac, t, y, Q, p, h, out, Qout, w):
+def _rk4_tangent(f, jac, t, y, Q, p, h, out, Qout, w, tw):
     """One RK4 step of the state and of its tangent vectors ``Q`` (n, m): the augmented system's RK4, which is
-    the derivative of the state's RK4 map."""
+    the derivative of the state's RK4 map. ``tw``: scratch, shape (6, n, max(n, m)) (Jacobian, four stages, a
+    stage's tangent)."""
     n = y.size
+    m = Q.shape[1]
     k1, k2, k3, k4, tmp = w[0], w[1], w[2], w[3], w[4]
-    J = np.empty((n, n))
-    K1 = np.empty_like(Q)
-    K2 = np.empty_like(Q)
-    K3 = np.empty_like(Q)
-    K4 = np.empty_like(Q)
-    Qt = np.empty_like(Q)
+    J = tw[0, :, :n]
+    K1 = tw[1, :, :m]
+    K2 = tw[2, :, :m]
+    K3 = tw[3, :, :m]
+    K4 = tw[4, :, :m]
+    Qt = tw[5, :, :m]
     f(t, y.ctypes, p.ctypes, k1.ctypes, n)
     jac(t, y.ctypes, p.ctypes, J.ctypes, n)
-    K1[:, :] = J @ Q
+    _jq(J, Q, K1)
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k1[i]
-    Qt[:, :] = Q + 0.5 * h * K1
+    for i in range(n):
+        for j in range(m):
+            Qt[i, j] = Q[i, j] + 0.5 * h * K1[i, j]
     f(t + 0.5 * h, tmp.ctypes, p.ctypes, k2.ctypes, n)
     jac(t + 0.5 * h, tmp.ctypes, p.ctypes, J.ctypes, n)
-    K2[:, :] = J @ Qt
+    _jq(J, Qt, K2)
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k2[i]
-    Qt[:, :] = Q + 0.5 * h * K2
+    for i in range(n):
+        for j in range(m):
+            Qt[i, j] = Q[i, j] + 0.5 * h * K2[i, j]
     f(t + 0.5 * h, tmp.ctypes, p.ctypes, k3.ctypes, n)
     jac(t + 0.5 * h, tmp.ctypes, p.ctypes, J.ctypes, n)
-    K3[:, :] = J @ Qt
+    _jq(J, Qt, K3)
     for i in range(n):
         tmp[i] = y[i] + h * k3[i]
-    Qt[:, :] = Q + h * K3
+    for i in range(n):
+        for j in range(m):
+            Qt[i, j] = Q[i, j] + h * K3[i, j]
     f(t + h, tmp.ctypes, p.ctypes, k4.ctypes, n)
     jac(t + h, tmp.ctypes, p.ctypes, J.ctypes, n)
-    K4[:, :] = J @ Qt
+    _jq(J, Qt, K4)
     for i in range(n):
         out[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    Qout[:, :] = Q + h / 6.0 * (K1 + 2.0 * K2 + 2.0 * K3 + K4)
+    for i in range(n):
+        for j in range(m):
+            Qout[i, j] = Q[i, j] + h / 6.0 * (K1[i, j] + 2.0 * K2[i, j] + 2.0 * K3[i, j] + K4[i, j])
 
 
 @numba.njit(cache=True)
@@ -197,8 +222,9 @@ def step(f, kink, n_kinks, t, y, p, h, out, w, g):
 
 
 @numba.njit(cache=True)
-def step_tangent(f, jac, kink, n_kinks, t, y, Q, p, h, out, Qout, w, g):
-    """:func:`step` with the tangent vectors ``Q`` carried through the same pieces."""
+def step_tangent(f, jac, kink, n_kinks, t, y, Q, p, h, out, Qout, w, g, tw):
+    """:func:`step` with the tangent vectors ``Q`` carried through the same pieces (``tw``: :func:`_rk4_tangent`'s
+    scratch)."""
     cur, trial_end = w[7], w[8]
     cur[:] = y
     Qc = Q.copy()
@@ -208,10 +234,10 @@ def step_tangent(f, jac, kink, n_kinks, t, y, Q, p, h, out, Qout, w, g):
         _rk4(f, tc, cur, p, left, trial_end, w[0], w[1], w[2], w[3], w[4])
         i, theta = _first_crossing(f, kink, n_kinks, tc, cur, p, left, trial_end, g, w)
         if i < 0:
-            _rk4_tangent(f, jac, tc, cur, Qc, p, left, out, Qout, w)
+            _rk4_tangent(f, jac, tc, cur, Qc, p, left, out, Qout, w, tw)
             return
         if theta > 0.0:
-            _rk4_tangent(f, jac, tc, cur, Qc, p, theta, out, Qout, w)
+            _rk4_tangent(f, jac, tc, cur, Qc, p, theta, out, Qout, w, tw)
             cur[:] = out
             Qc[:, :] = Qout
         p[1 + i] = 1.0 - p[1 + i]
@@ -221,7 +247,7 @@ def step_tangent(f, jac, kink, n_kinks, t, y, Q, p, h, out, Qout, w, g):
             out[:] = cur
             Qout[:, :] = Qc
             return
-    _rk4_tangent(f, jac, tc, cur, Qc, p, left, out, Qout, w)
+    _rk4_tangent(f, jac, tc, cur, Qc, p, left, out, Qout, w, tw)
     set_flags(kink, n_kinks, tc + left, out, p, g)
 
 
@@ -316,12 +342,13 @@ def flow_tangent(f, jac, kink, p0, y0, Q0, t0, h, n_steps, last):
     Q = Q0.copy()
     nxt = np.empty(n)
     Qn = np.empty_like(Q0)
+    tw = np.empty((6, n, max(n, Q0.shape[1])))
     set_flags(kink, n_kinks, t0, y, p, g)
     for k in range(n_steps + 1):
         hk = h if k < n_steps else last
         if hk <= 0.0:
             break
-        step_tangent(f, jac, kink, n_kinks, t0 + k * h, y, Q, p, hk, nxt, Qn, w, g)
+        step_tangent(f, jac, kink, n_kinks, t0 + k * h, y, Q, p, hk, nxt, Qn, w, g, tw)
         y[:] = nxt
         Q[:, :] = Qn
         if _blown(y):

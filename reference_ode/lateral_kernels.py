@@ -115,7 +115,7 @@ def _end(y, nd, iy, ip, xc, e, d, exact):
     return xc + e - d * psi, yy + e * psi + d, -d * pd, yd + e * pd, e, d, pd
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _wheelset_row(y, p, r, nd, speed):
     """:func:`wagon.creep.wheelset_creep` of the wheelset whose parameter row starts at ``p[r]``."""
     iy = int(p[r])
