@@ -90,7 +90,7 @@ from wagon.model import (
     kmh_to_m_s,
 )
 from wagon.parameters import WagonParameters
-from wagon.track import PerfectTrack
+from wagon.track import wagon_track
 
 #: The one integrator: Exudyn's RK44 with the fixed step ``solver.max_step_s`` on the grid ``t0 + k h``, the same
 #: tableau and grid as the reference's RK4 (no forcing period to divide).
@@ -459,7 +459,7 @@ class ExudynLateralModel(WagonShape):
         self.contact_function = contact_function
         self.layout: Layout = layout(params, model)
         check_lateral_layout(self.layout)
-        self.track = PerfectTrack(self.layout.n_wheels)
+        self.track = wagon_track(params, self.layout)  # straight, perfect track (docs/model.md §7)
 
     def __repr__(self) -> str:
         return (f"ExudynLateralModel(model={self.model!r}, params={self.params.name!r}, solver={self.solver!r}, "

@@ -38,7 +38,7 @@ from wagon.model import (
     max_speed_kmh,
 )
 from wagon.parameters import WagonParameters
-from wagon.track import PerfectTrack
+from wagon.track import wagon_track
 
 #: The one integrator: the fixed-step RK4 whose tangent is the derivative of its own map.
 METHODS = ("rk4",)
@@ -74,7 +74,7 @@ class LateralReferenceModel(WagonShape):
         lay.check_supported(self.engine, coordinates=("y", "yaw"), directions=("longitudinal", "lateral"),
                             normal_laws=("constant-load",), tangential_laws=("creep",), flanges=True)
         object.__setattr__(self, "layout", lay)
-        object.__setattr__(self, "track", PerfectTrack(lay.n_wheels))
+        object.__setattr__(self, "track", wagon_track(self.params, lay))  # straight, perfect track
         object.__setattr__(self, "_p", lateral_kernels.pack(lay, self.params, self.kinematics == "exact"))
 
     # -- pointwise evaluations -----------------------------------------------------------

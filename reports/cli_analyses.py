@@ -20,7 +20,7 @@ import numpy as np
 
 from comparison.dynamics.criteria import WHEEL_FORCE_MARGIN_N, RideCriteria
 from comparison.dynamics.results import BifurcationPoint
-from comparison.pipeline.registry import BASELINE_ENGINE, engine_spec, trajectory_solver
+from comparison.pipeline.registry import BASELINE_ENGINE, build_model, engine_spec, trajectory_solver
 from comparison.pipeline.runners import (
     LYAPUNOV_METHODS,
     PROFILE_SAMPLES_PER_PERIOD,
@@ -47,6 +47,7 @@ from reports.cli_common import (
     executor_from_args,
     model_from_args,
     model_parameters_from_args,
+    parameters_from_args,
     parse_speed_range,
     print_json,
     solver_from_args,
@@ -54,8 +55,17 @@ from reports.cli_common import (
 )
 from reports.outputs import add_force_argument, prepare_output_dir
 from wagon.files import atomic_open_text
-from wagon.model import ComputationError, contact_names, dof_names, kmh_to_m_s, m_s_to_kmh, state_names
-from wagon.units import display_scale
+from wagon.layout import LATERAL_KINDS
+from wagon.model import (
+    ComputationError,
+    contact_names,
+    dof_names,
+    kmh_to_m_s,
+    m_s_to_kmh,
+    max_speed_kmh,
+    state_names,
+)
+from wagon.units import MM_PER_M, display_scale
 
 
 def _finite(x: float) -> float | None:
@@ -169,7 +179,63 @@ def _orbit_settings(args: argparse.Namespace) -> OrbitSettings:
     )
 
 
+#: How ``orbit`` finds a lateral kind's cycle (docs/analyses.md §11.2): from the leading wheelset displaced by
+#: 5 mm (DESIGN's disturbed start) simulated this long [s], the period read off its maxima, then shot.
+AUTONOMOUS_START_M = 5.0e-3
+AUTONOMOUS_TRANSIENT_S = 20.0
+
+
+def _cmd_orbit_autonomous(args: argparse.Namespace, choice) -> int:
+    """``orbit`` for a lateral kind: the cycle a disturbed start settles on, shot with the period as an unknown."""
+    from comparison.dynamics.autonomous import cycle_from_simulation
+    from comparison.dynamics.hunting import flange_watch
+
+    speed = check_speed_kmh(args.speed, max_kmh=max_speed_kmh(choice.model))
+    params = parameters_from_args(args)
+    try:
+        model = build_model(choice.engine, params, choice.model, kinematics=choice.kinematics,
+                            solver=solver_from_args(args, choice.engine))
+    except ValueError as exc:  # a parameter set this kind cannot build (no [lateral] section): input
+        raise UsageError(str(exc)) from None
+    watch, clearance = flange_watch(model.layout)
+    y0 = model.equilibrium(speed)
+    y0[watch] += AUTONOMOUS_START_M
+    cycle = cycle_from_simulation(model, speed, y0, AUTONOMOUS_TRANSIENT_S, coordinate_index=watch)
+    names = model.state_names[: model.n_dof]
+    payload = {
+        "engine": model.engine, "model": model.model, "kinematics": model.kinematics, "speed_kmh": m_s_to_kmh(speed),
+        "status": cycle.status.value, "message": cycle.message, "converged": bool(cycle.converged),
+        "period_s": float(cycle.period_s), "residual": float(cycle.residual), "stable": bool(cycle.stable),
+        "floquet_multipliers_abs": [float(abs(m)) for m in cycle.nontrivial_multipliers],
+        "trivial_multiplier_error": float(cycle.trivial_error), "monodromy_method": cycle.monodromy_method,
+        "peak_to_peak_mm": {n: float(MM_PER_M * cycle.peak_to_peak[i]) for i, n in enumerate(names)},
+        "flange_clearance_mm": MM_PER_M * clearance,
+        "start": f"{names[watch]} + {MM_PER_M * AUTONOMOUS_START_M:g} mm, {AUTONOMOUS_TRANSIENT_S:g} s simulated",
+    }
+    if args.json:
+        print_json(payload)
+    else:
+        state = "converged" if cycle.converged else "NOT converged"
+        print(f"cycle ({model.engine}, {model.model}, {model.kinematics}) at {payload['speed_kmh']:g} km/h, period "
+              f"{_fmt(cycle.period_s)} s (an unknown): {state}, residual {_fmt(cycle.residual)}, "
+              f"{'stable' if cycle.stable else 'unstable'}")
+        print("  |mu| (nontrivial) = " + ", ".join(_fmt(v) for v in payload["floquet_multipliers_abs"]))
+        print(f"  trivial multiplier off 1 by {_fmt(cycle.trivial_error)} ({cycle.monodromy_method})")
+        print("  peak-to-peak (mm, yaw mrad):")
+        for name, value in payload["peak_to_peak_mm"].items():
+            print(f"    {name:<16s} {_fmt(value)}")
+        print(f"  start: {payload['start']}; flange clearance {_fmt(payload['flange_clearance_mm'])} mm")
+    if not (cycle.converged and cycle.status.ok):
+        print(f"wagon-study orbit: error: no cycle at {payload['speed_kmh']:g} km/h from the disturbed start: "
+              f"{cycle.message or cycle.status.value}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def _cmd_orbit(args: argparse.Namespace) -> int:
+    choice = model_from_args(args)
+    if choice.model in LATERAL_KINDS:
+        return _cmd_orbit_autonomous(args, choice)
     settings = _orbit_settings(args)
     task = _task_from_args(args, "orbit", settings, tangent="orbit shooting")
     point: OrbitPoint = run_orbit(task, None).result

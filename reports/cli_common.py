@@ -28,7 +28,7 @@ from comparison.pipeline.executor import (
 from comparison.pipeline.registry import BASELINE_ENGINE, ENGINES, check_engine_options, engine_names, engine_spec
 from wagon.model import MAX_SPEED_KMH, MIN_SPEED_KMH, MODEL_KINDS, SolverSettings, dof_names, kmh_to_m_s
 from wagon.parameters import ParameterError, WagonParameters, resolve_parameters
-from wagon.track import checked_track
+from wagon.track import PerfectTrack, checked_track
 
 #: Finest speed difference the outputs tell apart [km/h]: two speeds closer than this would be two rows with
 #: one label.
@@ -242,6 +242,11 @@ def check_model_track(params: WagonParameters, model_kind: str, periodic: str = 
         track = checked_track(params, model_kind)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    if periodic and isinstance(track, PerfectTrack):
+        raise UsageError(
+            f"model: the {model_kind} model runs on straight, perfect track, which has no forcing period, so "
+            f"{periodic} does not apply; its cycles have the period as an unknown (wagon-study hunting, or orbit)"
+        )
     if periodic and track.period(1.0) is None:
         raise UsageError(
             f"track.kind: {periodic} needs a periodic forcing and the {track.kind} track has none (simulate and ride "

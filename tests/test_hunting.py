@@ -115,3 +115,26 @@ def test_bad_input_is_refused_before_computing(argv, field, tmp_path, capsys, mo
                            *argv)
     assert code == 2
     assert field in one_error_line(err)
+
+
+def test_orbit_shoots_a_lateral_cycle_with_the_period_as_an_unknown(capsys):
+    """``orbit`` on the bogie above its critical speeds: the hunting cycle a 5 mm start settles on, its period an
+    unknown, its trivial multiplier 1 and its others inside the unit circle; below V_NL the start comes to rest and
+    there is no cycle to shoot (exit 1, one line)."""
+    code, out, _ = run_cli(capsys, "orbit", "--preset", "cooperrider", "--model", "bogie", "--speed", "170",
+                           "--json")
+    payload = json.loads(out)
+    assert code == 0 and payload["converged"] and payload["stable"]
+    assert 0.3 < payload["period_s"] < 0.45 and payload["trivial_multiplier_error"] < 1e-8
+    assert max(payload["floquet_multipliers_abs"]) < 1.0
+    assert 0.5 * payload["peak_to_peak_mm"]["wheelset1_y"] > payload["flange_clearance_mm"]
+    code, _, err = run_cli(capsys, "orbit", "--preset", "cooperrider", "--model", "bogie", "--speed", "120")
+    assert code == 1 and one_error_line(err).startswith("wagon-study orbit: error: no cycle at 120 km/h")
+
+
+@pytest.mark.parametrize("command", [["lyapunov", "--speed", "170"], ["sweep", "--speeds", "160:170:10", "--out", "s"]])
+def test_forced_analyses_refuse_the_lateral_kinds_by_name(command, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run_cli(capsys, *command, "--preset", "cooperrider", "--model", "bogie")
+    assert code == 2
+    assert one_error_line(err).endswith("its cycles have the period as an unknown (wagon-study hunting, or orbit)")

@@ -339,8 +339,11 @@ def forcing_offsets_m(params: WagonParameters, model_layout: Layout) -> tuple[fl
     return offsets if params.track.wheelset_delay else tuple(0.0 for _ in offsets)
 
 
-def wagon_track(params: WagonParameters, model_layout: Layout) -> CosineTrack | RandomTrack:
+def wagon_track(params: WagonParameters, model_layout: Layout) -> CosineTrack | RandomTrack | PerfectTrack:
     """The track of a wagon: ``[track]`` of ``params`` under the contacts of ``model_layout``.
+
+    A layout whose contacts follow no rail profile (every normal law ``constant-load``, the lateral kinds'
+    knife-edge rails, docs/model.md §7.2) runs on :class:`PerfectTrack`: straight, no irregularity, no forcing.
 
     ``kind = "cosine"``: the cosine dip on the left rail, and on the right rail the same dip shifted
     along the track by ``track.right_rail_shift_m`` (its start ``x_r``) with depth
@@ -348,6 +351,8 @@ def wagon_track(params: WagonParameters, model_layout: Layout) -> CosineTrack | 
     ``kind = "random"``: the profile of wagon/random_track.py over :data:`RANDOM_PROFILE_LENGTH_M` every
     :data:`RANDOM_PROFILE_DX_M` (sampled on construction; its left and right rails come from its cross level).
     """
+    if model_layout.contacts and all(c.normal_law == "constant-load" for c in model_layout.contacts):
+        return PerfectTrack(model_layout.n_wheels)
     tr = params.track
     offsets = forcing_offsets_m(params, model_layout)
     rails = tuple(c.rail for c in model_layout.contacts)
@@ -360,7 +365,7 @@ def wagon_track(params: WagonParameters, model_layout: Layout) -> CosineTrack | 
     return CosineTrack(left, right, offsets, rails)
 
 
-def checked_track(params: WagonParameters, model_kind: str) -> CosineTrack | RandomTrack:
+def checked_track(params: WagonParameters, model_kind: str) -> CosineTrack | RandomTrack | PerfectTrack:
     """The track :func:`wagon_track` gives ``model_kind``'s wheels, checked before any computation.
 
     The one compatibility check of a wagon, its model kind and its track (the command line and any
