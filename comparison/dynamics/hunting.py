@@ -11,7 +11,10 @@ kinds, docs/model.md §7), the sequence a railway dynamicist runs by hand:
 4. brute force around the critical speeds (§11.6): from a small and a large disturbance of that coordinate at a
    few speeds, which attractor each start reaches (bistability between ``V_NL`` and ``V_L``), with Benettin's
    largest exponent where the motion is irregular;
-5. one period of the stable hunting cycle nearest ``V_L + ramp_start_above``, sampled (its phase portrait).
+5. one period of the stable hunting cycle nearest ``V_L + ramp_start_above``, sampled (its phase portrait);
+6. the cycles at the settings' check speeds, shot from the branch's nearest stable cycle with central-difference
+   or tangent monodromies: fixed speeds at which two engines' cycles, periods and Floquet multipliers compare
+   point by point (their branches' points lie at speeds of their own).
 
 Everything is SI (speeds in m/s); the command line (``wagon-study hunting``) converts at its edge.
 """
@@ -28,6 +31,7 @@ from comparison.dynamics.autonomous import (
     AttractorResult,
     AutonomousLyapunov,
     CycleBranch,
+    CycleResult,
     HopfPoint,
     RampResult,
     RootLocus,
@@ -39,6 +43,7 @@ from comparison.dynamics.autonomous import (
     nonlinear_critical_speed,
     ramp_critical_speed,
     root_locus,
+    shoot_cycle,
 )
 from comparison.dynamics.results import AnalysisResult
 from wagon.layout import Layout
@@ -90,6 +95,11 @@ class HuntingSettings:
         after any fixed transient and is classified ``irregular``, which the report says.
     portrait_samples : int
         Samples of the phase portrait's period.
+    check_speeds : tuple of float
+        Speeds [m/s] of the check cycles (item 6); each must lie on the branch's stable part.
+    check_monodromy : {"auto", "tangent", "fd-central", "fd-forward"}
+        Their monodromy: ``"auto"`` (the exact tangent where the model has one, else central differences), the
+        accuracy a multiplier comparison needs whatever the branch used.
     monodromy : {"auto", "tangent", "fd-central", "fd-forward"}
         How the branch's monodromies are computed (:func:`comparison.dynamics.orbits.period_map_jacobian`):
         ``"auto"`` is the exact tangent where the model has one, else central differences.
@@ -111,6 +121,8 @@ class HuntingSettings:
     brute_transient_s: float = 40.0
     brute_record_s: float = 2.0
     portrait_samples: int = 200
+    check_speeds: tuple[float, ...] = ()
+    check_monodromy: str = "auto"
     monodromy: str = "auto"
 
     def __post_init__(self) -> None:
@@ -128,6 +140,10 @@ class HuntingSettings:
         if not all(isinstance(r, (int, float)) and math.isfinite(r) and r > 0.0 for r in rates):
             raise ValueError(f"hunting.ramp_decelerations: expected positive finite rates [m/s^2], got {rates!r}")
         object.__setattr__(self, "ramp_decelerations", tuple(float(r) for r in rates))
+        checks = tuple(self.check_speeds)
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0 for v in checks):
+            raise ValueError(f"hunting.check_speeds: expected positive finite speeds [m/s], got {checks!r}")
+        object.__setattr__(self, "check_speeds", tuple(float(v) for v in checks))
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,6 +178,9 @@ class CriticalSpeeds(AnalysisResult):
         Speed of the phase portrait's cycle [m/s] (NaN without a stable cycle).
     portrait_t, portrait_y : ndarray, shapes (n,), (n, 2 n_dof)
         One period of it from its section state (empty without one).
+    check_cycles : tuple of CycleResult
+        The cycle at each check speed of the settings (a failed shooting keeps its status; none without a stable
+        branch).
     status : Status
     message : str
     """
@@ -182,6 +201,7 @@ class CriticalSpeeds(AnalysisResult):
     portrait_speed: float
     portrait_t: np.ndarray
     portrait_y: np.ndarray
+    check_cycles: tuple[CycleResult, ...]
     status: Status
     message: str = ""
 
@@ -220,17 +240,17 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
     nan = math.nan
     i = _first_crossing(locus)
     if i is None:
-        return CriticalSpeeds(locus, None, None, nan, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model),
+        return CriticalSpeeds(locus, None, None, nan, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model), (),
                               Status.SOLVER_FAILURE,
                               f"no Hopf point in {speeds[0]:.6g}-{speeds[-1]:.6g} m/s: the largest real part of the "
                               "centred motion's eigenvalues does not turn positive there")
     hopf = hopf_point(model, float(speeds[i]), float(speeds[i + 1]))
     if not hopf.status.ok:
-        return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model),
+        return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model), (),
                               hopf.status, hopf.message)
     start = cycle_from_hopf(model, hopf, cfg.hopf_amplitude, monodromy=cfg.monodromy)
     if not start.status.ok:
-        return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model),
+        return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model), (),
                               start.status, f"first cycle of the Hopf branch: {start.message}")
     branch = continue_cycles(model, start, ds=cfg.ds, n_points=cfg.n_points, v_min=float(speeds[0]),
                              v_max=float(speeds[-1]), hopf=hopf, state_scale=cfg.state_scale,
@@ -259,8 +279,21 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
     portrait = _portrait(model, branch, hopf.speed + cfg.ramp_start_above, cfg.portrait_samples)
     if not portrait[3].ok and status.ok:
         status, message = portrait[3], f"phase portrait: {portrait[4]}"
+    checks = _check_cycles(model, branch, cfg)
     return CriticalSpeeds(locus, hopf, branch, float(hopf.speed), float(v_nl), subcritical, fold_error, tuple(ramps),
-                          attractors, exponents, portrait[0], portrait[1], portrait[2], status, message)
+                          attractors, exponents, portrait[0], portrait[1], portrait[2], checks, status, message)
+
+
+def _check_cycles(model: AutonomousModel, branch: CycleBranch, cfg: HuntingSettings) -> tuple[CycleResult, ...]:
+    """Item 6 of the module docstring: each check speed's cycle from the nearest stable cycle of the branch."""
+    stable = [c for c in branch.cycles if c.stable]
+    if not stable:
+        return ()
+    out = []
+    for v in cfg.check_speeds:
+        guess = min(stable, key=lambda c: abs(c.speed - v))
+        out.append(shoot_cycle(model, v, guess.state, guess.period_s, monodromy=cfg.check_monodromy))
+    return tuple(out)
 
 
 def _NO_PORTRAIT(model: AutonomousModel) -> tuple[np.ndarray, np.ndarray]:

@@ -905,6 +905,7 @@ class HuntingTaskSettings:
     ramp_decelerations: tuple[float, ...] = (0.5, 0.1)
     monodromy: str = "auto"
     brute_speeds: int = 5
+    check_speeds_kmh: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if not (0.0 < self.speed_min_kmh < self.speed_max_kmh and self.speed_step_kmh > 0.0):
@@ -920,7 +921,8 @@ class HuntingTaskSettings:
         from comparison.dynamics.hunting import HuntingSettings
 
         return HuntingSettings(n_points=self.n_points, ds=self.ds, ramp_decelerations=self.ramp_decelerations,
-                               monodromy=self.monodromy, brute_speeds=self.brute_speeds)
+                               monodromy=self.monodromy, brute_speeds=self.brute_speeds,
+                               check_speeds=tuple(kmh_to_m_s(v) for v in self.check_speeds_kmh))
 
 
 def run_hunting(task: Task, seed: np.ndarray | None) -> TaskOutput:

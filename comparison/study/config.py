@@ -801,6 +801,13 @@ DEFAULT_REGIME_MAPS = (
 )
 
 
+#: The speeds [km/h] at which every engine shoots the stable hunting cycle, so that cycles, periods and multipliers
+#: compare point by point: inside every configuration's branch (the bogie's 40-point one reaches 170.4 km/h, the
+#: wheelset's 20-point one 534.3 km/h, measured).
+BOGIE_CHECK_KMH = (170.0,)
+WHEELSET_CHECK_KMH = (534.0,)
+
+
 def _hunting(settings: HuntingTaskSettings) -> tuple[RoleRun, ...]:
     return (RoleRun("hunting", (STATIC_PLACEHOLDER_KMH,), settings),)
 
@@ -812,14 +819,15 @@ def _hunting(settings: HuntingTaskSettings) -> tuple[RoleRun, ...]:
 #: reference's 20 s; the engines are compared on the critical speeds, which the step does not change. Its brute force
 #: runs at 3 speeds instead of 5 (each start 42 s of motion: about 20 s of Exudyn's bogie).
 LATERAL_SIZING = (
-    KindSizing("bogie", roles=_hunting(HuntingTaskSettings()),
+    KindSizing("bogie", roles=_hunting(HuntingTaskSettings(check_speeds_kmh=BOGIE_CHECK_KMH)),
                tested_roles=_hunting(HuntingTaskSettings(n_points=40, ds=1.0, monodromy="fd-forward",
-                                                         brute_speeds=3))),
+                                                         brute_speeds=3, check_speeds_kmh=BOGIE_CHECK_KMH))),
     KindSizing("wheelset", roles=_hunting(HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0,
-                                                              speed_step_kmh=2.0)),
+                                                              speed_step_kmh=2.0, check_speeds_kmh=WHEELSET_CHECK_KMH)),
                tested_roles=_hunting(HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0,
                                                          speed_step_kmh=2.0, n_points=40, ds=1.0,
-                                                         monodromy="fd-forward", brute_speeds=3))),
+                                                         monodromy="fd-forward", brute_speeds=3,
+                                                         check_speeds_kmh=WHEELSET_CHECK_KMH))),
 )
 
 #: The default study's size (see :func:`default_config`).
@@ -901,7 +909,8 @@ QUICK_KIND_CASES = (KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("p
 #: The quick and tiny studies' wheelset: 20 cycles of the branch and one ramp (measured on 2 cores: 0.6 s on the
 #: reference, 16 s on Exudyn with forward-difference monodromies).
 _QUICK_WHEELSET = HuntingTaskSettings(speed_min_kmh=360.0, speed_max_kmh=720.0, speed_step_kmh=4.0, n_points=20,
-                                      ds=1.0, ramp_decelerations=(0.5,), brute_speeds=2)
+                                      ds=1.0, ramp_decelerations=(0.5,), brute_speeds=2,
+                                      check_speeds_kmh=WHEELSET_CHECK_KMH)
 QUICK_LATERAL_SIZING = KindSizing("wheelset", roles=_hunting(_QUICK_WHEELSET), tested_roles=_hunting(
     dataclasses.replace(_QUICK_WHEELSET, monodromy="fd-forward")))
 

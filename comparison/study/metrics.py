@@ -348,6 +348,25 @@ def _hunting_metrics(
     add("criticality of the Hopf point (0: the same)", float(a.subcritical != b.subcritical),
         f"{'sub' if a.subcritical else 'super'}critical against {'sub' if b.subcritical else 'super'}critical",
         tolerance=0.5)
+    checks_b = {round(c.speed, 9): c for c in b.check_cycles}
+    for ca in a.check_cycles:
+        cb = checks_b.get(round(ca.speed, 9))
+        at = f" at {kmh(ca.speed)}"
+        if cb is None or not (ca.converged and cb.converged):
+            add(f"cycle{at} (period, shape, multipliers)", math.nan, "a check cycle missing or not converged")
+            continue
+        add(f"|dT| / T (hunting cycle{at})", relative(ca.period_s, cb.period_s),
+            f"{ca.period_s:.8g} s against {cb.period_s:.8g} s", tolerance_of(comparison, "orbit"), "-")
+        ptp_b = np.maximum(np.abs(cb.peak_to_peak), SIZE_FLOOR)
+        add(f"max |d ptp| / ptp (hunting cycle{at}, every coordinate)",
+            float(np.max(np.abs(ca.peak_to_peak - cb.peak_to_peak) / ptp_b)), "peak-to-peak of each state",
+            tolerance_of(comparison, "orbit"), "of range")
+        add(f"max |d mu| (hunting cycle{at}, nontrivial, matched)",
+            match_multipliers(ca.nontrivial_multipliers, cb.nontrivial_multipliers),
+            f"{ca.monodromy_method} against {cb.monodromy_method}; trivial multipliers off 1 by "
+            f"{ca.trivial_error:.2g} and {cb.trivial_error:.2g} (a monodromy's own accuracy: an integrator that "
+            "steps across the flange's kinks is first-order there, docs/analyses.md §11.4)",
+            tolerance_of(comparison, "floquet"), "-")
     ramps_b = {r.deceleration: r for r in b.ramps}
     for ra in a.ramps:
         rb = ramps_b.get(ra.deceleration)
