@@ -25,6 +25,7 @@ def build_model(
     *,
     kinematics: str | None = "paper",
     solver: SolverSettings | None = None,
+    **options: object,
 ) -> ReferenceModel | LateralReferenceModel:
     """The reference model of ``params``: a vertical kind ("quarter", "half", "full") on its cosine or random
     track, or a lateral one ("wheelset", "bogie", docs/model.md §7) on straight, perfect track.
@@ -39,6 +40,10 @@ def build_model(
         ``None`` means ``SolverSettings()``: compiled RK4 with ``max_step_s = 1e-4`` s
         (accuracy: ``reference_ode.model`` module docstring).
     """
+    if options:
+        # the registry's factory signature takes engine options; the reference has none, and one it ignored would
+        # be a setting that silently did nothing
+        raise ValueError(f"options: the reference engine takes no options, got {', '.join(sorted(options))}")
     if model in LATERAL_KINDS:
         return LateralReferenceModel(params=params, model=model, kinematics=kinematics or "paper",
                                      solver=solver if solver is not None else SolverSettings())

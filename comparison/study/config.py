@@ -158,8 +158,6 @@ CaseGroup = Literal["linear", "nonlinear", "random"]
 #: The model kind of the full 3D wagon: a kind with roles of its own (:class:`KindRuns`), whatever the case's group.
 FULL_KIND = "full"
 
-#: Roles of a nonlinear case (contact loss, possible chaos): no paper figure set, no settling runs.
-NONLINEAR_ROLES = ("static", "bf_short", "bf_settled", "orbit", "orbit_fd", "lyap_tangent", "lyap_benettin")
 
 #: Roles that need the engine's exact tangent-linear flow.
 TANGENT_ROLES = ("lyap_tangent",)
