@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from comparison.dynamics.hunting import CriticalSpeeds, HuntingSettings, critical_speeds
+from comparison.dynamics.orbits import MONODROMY_METHODS
 from comparison.pipeline.registry import build_model
 from reports.cli_common import (
     EXIT_FAILURE,
@@ -134,8 +135,11 @@ def _cmd_hunting(args: argparse.Namespace) -> int:
     if len(speeds_kmh) < 2:
         raise UsageError(f"speeds: expected at least two speeds to bracket the critical speed, got {args.speeds!r}")
     rates = tuple(check_positive(r, "ramp", "m/s^2") for r in str(args.ramp).split(",") if r.strip())
+    if args.monodromy not in MONODROMY_METHODS:
+        raise UsageError(f"monodromy: expected one of {', '.join(MONODROMY_METHODS)}, got {args.monodromy!r}")
     settings = HuntingSettings(n_points=check_positive_int(args.points, "points", minimum=2),
-                               ramp_decelerations=rates)
+                               ds=check_positive(args.ds, "ds", "scaled arclength"), ramp_decelerations=rates,
+                               monodromy=args.monodromy)
     params = parameters_from_args(args)
     try:
         model = build_model(choice.engine, params, choice.model, kinematics=choice.kinematics)
@@ -175,6 +179,13 @@ def register(sub: argparse._SubParsersAction, parents: list[argparse.ArgumentPar
                         "(default 72:360:1)")
     p.add_argument("--points", default="100", help="most cycles of the branch (default 100)")
     p.add_argument("--ramp", default="0.5,0.1", help="decelerations of the ramp method [m/s^2] (default 0.5,0.1)")
+    p.add_argument("--ds", default=str(HuntingSettings().ds),
+                   help=f"first arclength step of the branch, in mm and m/s (default {HuntingSettings().ds:g}; it "
+                        "adapts from 1e-4 to 10 times this)")
+    p.add_argument("--monodromy", default="auto",
+                   help="monodromy of the branch's cycles: auto (the exact tangent where the engine has one, else "
+                        "central differences), tangent, fd-central or fd-forward (half the copies: Exudyn's 40-point "
+                        "bogie branch with --ds 1 took 223 s against 9.5 min for 100 central-difference points)")
     p.add_argument("--json", action="store_true", help="print the critical speeds as JSON")
     p.add_argument("--out", default="hunting-out", metavar="DIR",
                    help=f"folder for {ROOT_LOCUS_CSV}, {BRANCH_CSV} and {RESULT_JSON} (default hunting-out)")

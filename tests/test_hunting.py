@@ -138,3 +138,9 @@ def test_forced_analyses_refuse_the_lateral_kinds_by_name(command, tmp_path, cap
     code, _, err = run_cli(capsys, *command, "--preset", "cooperrider", "--model", "bogie")
     assert code == 2
     assert one_error_line(err).endswith("its cycles have the period as an unknown (wagon-study hunting, or orbit)")
+
+
+def test_hunting_refuses_an_unknown_monodromy_before_computing(tmp_path, capsys):
+    code, _, err = run_cli(capsys, "hunting", "--preset", "cooperrider", "--monodromy", "exact",
+                           "--out", str(tmp_path / "x"))
+    assert code == 2 and "monodromy: expected one of auto, tangent, fd-central, fd-forward" in one_error_line(err)
