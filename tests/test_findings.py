@@ -29,3 +29,10 @@ def test_exudyn_holds_a_coordinate_constraint_only_at_the_end_of_a_step():
     assert plain["x_after"] == 0.0  # the constraint holds where the step ends
     held = _run("exudyn_constraint_at_stages.py", "--held-mass", "1e30")
     assert not held["reproduces"] and held["difference"] <= held["round_off"], held  # the study's workaround
+
+
+@pytest.mark.integration
+def test_exudyn_eliminates_a_constraint_as_if_the_mass_matrix_did_not_couple_it():
+    found = _run("exudyn_constraint_coupled_mass.py")
+    assert found["reproduces"] and found["step_agrees_with"] == "eliminated", found
+    assert 1e-4 < found["roll_error"] < 1e-1  # a real error, not round-off, and not a different law
