@@ -2,10 +2,10 @@
 
 A rigid body (``NodeRigidBodyRxyz``: rotation ``R_x(a) R_y(b) R_z(c)``, Exudyn's ``y`` up) carries the wagon car
 body's inertias and a roll moment. Its ``x`` and ``z`` translations and its yaw ``b`` are held by
-``ObjectConnectorCoordinate``s to ground, which leaves bounce, roll ``a`` and pitch ``c`` free. The explicit solvers compute the unconstrained
-acceleration ``M^-1 f`` and zero its constrained components. This is exact only when ``M`` does not couple the
-constrained coordinates to the free ones, and a body turned in both roll and pitch couples roll to yaw. The exact
-constrained acceleration solves the free block alone, ``M_ff a_f = f_f``.
+``ObjectConnectorCoordinate``s to ground, which leaves bounce, roll ``a`` and pitch ``c`` free. The explicit solvers
+compute the unconstrained acceleration ``M^-1 f`` and zero its constrained components. This is exact only when ``M``
+does not couple the constrained coordinates to the free ones, and a body turned in both roll and pitch couples roll to
+yaw. The exact constrained acceleration solves the free block alone, ``M_ff a_f = f_f``.
 
 Both accelerations come from Exudyn's own mass matrix and right-hand side at one state: 1 mrad pitch, 2 mrad roll,
 and rates 0.02 and 0.01 rad/s. One RK44 step of 1e-7 s, whose velocity change over the step is the solver's
