@@ -69,7 +69,7 @@ import numba
 import numpy as np
 
 from mbs_models.copies import ExudynCopies
-from mbs_models.solver import DEFAULT_SOLVER, GRID_TOLERANCE, StepGrid, silent_settings
+from mbs_models.solver import DEFAULT_SOLVER, GRID_TOLERANCE, StepGrid, silent_settings, solve_chunk
 from wagon.creep import flange_force, wheelset_creep
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
@@ -401,21 +401,10 @@ class _Runner:
 
     def __init__(self) -> None:
         self.settings = lateral_settings()
-        self._time_integration = self.settings.timeIntegration
         self._engine = exu.MainSolverExplicit()
 
     def run(self, mbs: exu.MainSystem, t_a: float, t_b: float, n_steps: int) -> tuple[bool, str]:
-        ti = self._time_integration
-        ti.startTime = t_a
-        ti.endTime = t_b
-        ti.numberOfSteps = n_steps
-        try:
-            ok = bool(self._engine.SolveSystem(mbs, self.settings))
-        except (exu.ExudynError, RuntimeError, ValueError) as exc:  # Exudyn's own solver errors
-            return False, f"Exudyn solver failed between t={t_a:.6g} s and {t_b:.6g} s: {exc}"
-        if not ok:
-            return False, f"Exudyn solver reported failure between t={t_a:.6g} s and {t_b:.6g} s"
-        return True, ""
+        return solve_chunk(self._engine, self.settings, mbs, t_a, t_b, n_steps)
 
 
 def check_lateral_speed(speed_m_s: float) -> float:

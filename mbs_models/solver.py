@@ -150,6 +150,26 @@ class StepGrid:
         return max(1, int(math.ceil(m)))
 
 
+def solve_chunk(engine: exu.MainSolverExplicit | exu.MainSolverImplicitSecondOrder, settings: exu.SimulationSettings,
+                mbs: exu.MainSystem, t_a: float, t_b: float, n_steps: int) -> tuple[bool, str]:
+    """One solve of the system's initial state from ``t_a`` to ``t_b`` in ``n_steps`` steps; ``(ok, message)``.
+
+    Exudyn's solver object is called directly (not ``mbs.SolveDynamic``), so a failure comes back as ``False``
+    or an exception here instead of a printed report; ``settings`` is the caller's own.
+    """
+    ti = settings.timeIntegration
+    ti.startTime = t_a
+    ti.endTime = t_b
+    ti.numberOfSteps = n_steps
+    try:
+        ok = bool(engine.SolveSystem(mbs, settings))
+    except (exu.ExudynError, RuntimeError, ValueError) as exc:  # Exudyn's own solver errors
+        return False, f"Exudyn solver failed between t={t_a:.6g} s and {t_b:.6g} s: {exc}"
+    if not ok:
+        return False, f"Exudyn solver reported failure between t={t_a:.6g} s and {t_b:.6g} s"
+    return True, ""
+
+
 class ChunkSolver:
     """Runs one Exudyn solve per chunk ``[t_a, t_b]``, ending exactly at ``t_b``.
 
@@ -168,7 +188,6 @@ class ChunkSolver:
         self.grid = grid
         self.settings = dynamic_settings(solver)
         self.settings.timeIntegration.solverType = METHODS[solver.method]
-        self._time_integration = self.settings.timeIntegration  # a view into settings, fetched once
         if solver.method == "genalpha":
             self._engine: exu.MainSolverImplicitSecondOrder | exu.MainSolverExplicit = (
                 exu.MainSolverImplicitSecondOrder()
@@ -178,22 +197,12 @@ class ChunkSolver:
 
     def run(self, mbs: exu.MainSystem, t_a: float, t_b: float) -> tuple[bool, str]:
         """Integrate the system's initial state from ``t_a`` to ``t_b``; returns ``(ok, message)``."""
-        ti = self._time_integration
         duration = t_b - t_a
         if self.solver.method == "dopri5":
             n = max(1, int(math.ceil(duration / self.solver.max_step_s - GRID_TOLERANCE)))
         else:
             n = self.grid.steps(duration)
-        ti.startTime = t_a
-        ti.endTime = t_b
-        ti.numberOfSteps = n
-        try:
-            ok = bool(self._engine.SolveSystem(mbs, self.settings))
-        except (exu.ExudynError, RuntimeError, ValueError) as exc:  # Exudyn's own solver errors
-            return False, f"Exudyn solver failed between t={t_a:.6g} s and {t_b:.6g} s: {exc}"
-        if not ok:
-            return False, f"Exudyn solver reported failure between t={t_a:.6g} s and {t_b:.6g} s"
-        return True, ""
+        return solve_chunk(self._engine, self.settings, mbs, t_a, t_b, n)
 
 
 class ODE2Accelerations:
