@@ -150,8 +150,9 @@ def hunting_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add
                 f"hunting-portrait-{case}",
                 [Panel("phase portrait of the stable hunting cycle", f"{lay.dof_names[watch]} [mm]",
                        f"{lay.dof_names[watch]}_dot [mm/s]", tuple(portraits + band))],
-                f"{case}: one period of the stable hunting cycle nearest V_L + 10 m/s, each variant's own; the dotted "
-                "lines are the flange clearance: beyond them the flange is struck.", ncols=1)
+                f"{case}: one period of the stable hunting cycle at the check speed (where the study sets one; else "
+                "the stable cycle nearest V_L + 10 m/s), each variant's own; the dotted lines are the flange "
+                "clearance: beyond them the flange is struck.", ncols=1)
         brute = [(v, a) for v, r in results.items() if r is not None for a in r.attractors]
         if brute:
             body += table(["variant", "speed [km/h]", "start", "reached", "half peak-to-peak [mm]"],

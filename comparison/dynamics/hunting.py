@@ -11,7 +11,8 @@ kinds, docs/model.md §7), the sequence a railway dynamicist runs by hand:
 4. brute force around the critical speeds (§11.6): from a small and a large disturbance of that coordinate at a
    few speeds, which attractor each start reaches (bistability between ``V_NL`` and ``V_L``), with Benettin's
    largest exponent where the motion is irregular;
-5. one period of the stable hunting cycle nearest ``V_L + ramp_start_above``, sampled (its phase portrait);
+5. one period of a stable hunting cycle, sampled (its phase portrait): the first check cycle of item 6 where there
+   is one, so that every engine's is at the same speed, else the branch's nearest ``V_L + ramp_start_above``;
 6. the cycles at the settings' check speeds, shot from the branch's nearest stable cycle with central-difference
    or tangent monodromies: fixed speeds at which two engines' cycles, periods and Floquet multipliers compare
    point by point (their branches' points lie at speeds of their own).
@@ -276,10 +277,14 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
             if not ramp.status.ok and status.ok:
                 status, message = ramp.status, f"ramp at {rate:g} m/s^2: {ramp.message}"
     attractors, exponents = _brute_force(model, speeds, hopf.speed, v_nl, watch, clearance, branch, cfg)
-    portrait = _portrait(model, branch, hopf.speed + cfg.ramp_start_above, cfg.portrait_samples)
+    checks = _check_cycles(model, branch, cfg)
+    # the portrait is the first check cycle where there is one (the same speed on every engine), else the stable
+    # cycle nearest V_L + ramp_start_above
+    shown = next((c for c in checks if c.converged and c.stable), None)
+    portrait = _portrait(model, branch if shown is None else None, shown, hopf.speed + cfg.ramp_start_above,
+                         cfg.portrait_samples)
     if not portrait[3].ok and status.ok:
         status, message = portrait[3], f"phase portrait: {portrait[4]}"
-    checks = _check_cycles(model, branch, cfg)
     return CriticalSpeeds(locus, hopf, branch, float(hopf.speed), float(v_nl), subcritical, fold_error, tuple(ramps),
                           attractors, exponents, portrait[0], portrait[1], portrait[2], checks, status, message)
 
@@ -338,14 +343,15 @@ def _brute_force(model: AutonomousModel, speeds: np.ndarray, v_l: float, v_nl: f
     return tuple(attractors), tuple(exponents)
 
 
-def _portrait(model: AutonomousModel, branch: CycleBranch, speed: float, n_samples: int
-              ) -> tuple[float, np.ndarray, np.ndarray, Status, str]:
-    """One period of the branch's stable cycle nearest ``speed``, sampled from its section state."""
-    stable = [c for c in branch.cycles if c.stable]
-    if not stable:
-        t, y = _NO_PORTRAIT(model)
-        return math.nan, t, y, Status.SUCCESS, ""
-    cycle = min(stable, key=lambda c: abs(c.speed - speed))
+def _portrait(model: AutonomousModel, branch: CycleBranch | None, cycle: CycleResult | None, speed: float,
+              n_samples: int) -> tuple[float, np.ndarray, np.ndarray, Status, str]:
+    """One period of ``cycle``, or of the branch's stable cycle nearest ``speed``, sampled from its section state."""
+    if cycle is None:
+        stable = [c for c in branch.cycles if c.stable] if branch is not None else []
+        if not stable:
+            t, y = _NO_PORTRAIT(model)
+            return math.nan, t, y, Status.SUCCESS, ""
+        cycle = min(stable, key=lambda c: abs(c.speed - speed))
     t = np.linspace(0.0, cycle.period_s, n_samples)
     run = model.simulate(cycle.state, t, cycle.speed)
     return float(cycle.speed), run.t, run.y, run.status, run.message
