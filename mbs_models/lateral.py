@@ -74,10 +74,8 @@ from wagon.creep import flange_force, wheelset_creep
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
     BLOWUP_BOUND,
-    MAX_LATERAL_SPEED_KMH,
     MIN_SPEED_KMH,
     NO_WEIGHT_SCALE_N,
-    ComputationError,
     FlowResult,
     LinearModes,
     SolverSettings,
@@ -86,8 +84,9 @@ from wagon.model import (
     Trajectory,
     WagonShape,
     check_finite_state,
-    check_speed,
+    check_lateral_speed,
     kmh_to_m_s,
+    speedless_modes_error,
 )
 from wagon.parameters import WagonParameters
 from wagon.track import wagon_track
@@ -407,11 +406,6 @@ class _Runner:
         return solve_chunk(self._engine, self.settings, mbs, t_a, t_b, n_steps)
 
 
-def check_lateral_speed(speed_m_s: float) -> float:
-    """A lateral kind's speed [m/s], in [MIN_SPEED_KMH, MAX_LATERAL_SPEED_KMH]; ``ValueError`` naming ``speed``."""
-    return check_speed(speed_m_s, MAX_LATERAL_SPEED_KMH)
-
-
 class ExudynLateralModel(WagonShape):
     """A wheelset or a bogie of docs/model.md §7 as an Exudyn multibody system (exact kinematics).
 
@@ -533,8 +527,7 @@ class ExudynLateralModel(WagonShape):
 
     def linear_modes(self) -> LinearModes:
         """Not defined without a speed: the creep forces' damping is ``1 / V`` (use :meth:`linear_modes_at`)."""
-        raise ComputationError(f"modes: the {self.model} model's linearisation depends on the speed (creep damping "
-                               "~ 1/V); give a speed (linear_modes_at, or wagon-study modes --speed)")
+        raise speedless_modes_error(self.model)
 
     def linear_modes_at(self, speed_m_s: float) -> LinearModes:
         """The modes of the centred motion at ``speed_m_s``: eigenpairs of :meth:`vector_field_jacobian_fd` there."""

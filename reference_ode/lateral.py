@@ -22,7 +22,6 @@ from wagon.layout import LATERAL_KINDS, layout
 from wagon.model import (
     BLOWUP_BOUND,
     MIN_SPEED_KMH,
-    ComputationError,
     FlowResult,
     Kinematics,
     LinearModes,
@@ -32,21 +31,16 @@ from wagon.model import (
     TangentFlow,
     Trajectory,
     WagonShape,
-    check_speed,
+    check_lateral_speed,
     flow_inputs,
     kmh_to_m_s,
-    max_speed_kmh,
+    speedless_modes_error,
 )
 from wagon.parameters import WagonParameters
 from wagon.track import wagon_track
 
 #: The one integrator: the fixed-step RK4 whose tangent is the derivative of its own map.
 METHODS = ("rk4",)
-
-
-def check_lateral_speed(speed_m_s: float) -> float:
-    """A lateral kind's speed [m/s], in [MIN_SPEED_KMH, max_speed_kmh]; ``ValueError`` naming ``speed``."""
-    return check_speed(speed_m_s, max_speed_kmh(LATERAL_KINDS[0]))
 
 
 @dataclass(frozen=True)
@@ -136,8 +130,7 @@ class LateralReferenceModel(WagonShape):
 
     def linear_modes(self) -> LinearModes:
         """Not defined without a speed: the creep forces' damping is ``1 / V`` (use :meth:`linear_modes_at`)."""
-        raise ComputationError(f"modes: the {self.model} model's linearisation depends on the speed (creep damping "
-                               "~ 1/V); give a speed (linear_modes_at, or wagon-study modes --speed)")
+        raise speedless_modes_error(self.model)
 
     def linear_modes_at(self, speed_m_s: float) -> LinearModes:
         """The modes of the centred motion at ``speed_m_s`` (eigenpairs of the exact Jacobian there)."""
@@ -175,7 +168,7 @@ class LateralReferenceModel(WagonShape):
         ys = out_y[:n_ok]
         forces = np.empty((n_ok, self.n_wheels))
         accelerations = np.empty((n_ok, self.n_dof))
-        lateral_kernels.record(t_eval[:n_ok], ys, p, forces, accelerations)
+        lateral_kernels.record(lateral_kernels.kinks, t_eval[:n_ok], ys, p, forces, accelerations)
         return Trajectory(t=t_eval[:n_ok].copy(), y=ys, contact_forces=forces, accelerations=accelerations,
                           status=status, state_names=self.state_names, message=message)
 

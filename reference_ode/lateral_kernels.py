@@ -32,12 +32,13 @@ import math
 import numba
 import numpy as np
 
-from reference_ode.integrate import FIELD_SIGNATURE
-from wagon.creep import wheelset_creep
+from reference_ode.integrate import FIELD_SIGNATURE, set_flags
+from wagon.creep import flange_force, wheelset_creep
 from wagon.layout import Layout
 from wagon.parameters import WagonParameters
 
 _creep = numba.njit(cache=True, inline="always")(wheelset_creep)
+_flange = numba.njit(cache=True)(flange_force)
 
 HEADER = 8
 BODY = 5
@@ -239,7 +240,7 @@ def evaluate(t, y, p, out, J, want_jacobian):
 def creep_forces(t, y, p, out):
     """Each wheel's creep force ``(F_x, F_y)`` [N] into ``out``, shape (2 n_wheelsets, 2), a wheelset's left wheel
     first; returns each wheelset's flange force [N], shape (n_wheelsets,), by :func:`wagon.creep.flange_force`'s
-    law (the state's own side of each surface)."""
+    law (:func:`wagon.creep.flange_force`, the state's own side of each surface)."""
     m = int(p[0])
     h = 1 + m
     speed = p[h] - p[h + 1] * (t - p[h + 2])
@@ -255,19 +256,15 @@ def creep_forces(t, y, p, out):
         res = _wheelset_row(y, p, r, nd, speed)
         out[2 * w, 0], out[2 * w, 1] = res[10], res[12]
         out[2 * w + 1, 0], out[2 * w + 1, 1] = res[11], res[13]
-        k0 = p[r + 8]
-        clearance = p[r + 9]
-        if y[iy] > clearance:
-            flanges[w] = -k0 * (y[iy] - clearance)
-        elif y[iy] < -clearance:
-            flanges[w] = -k0 * (y[iy] + clearance)
+        flanges[w] = _flange(y[iy], p[r + 8], p[r + 9])[0]
     return flanges
 
 
 @numba.njit(cache=True)
-def record(t, ys, p0, forces, accelerations):
+def record(kink, t, ys, p0, forces, accelerations):
     """Each sample's wheels' lateral creep forces ``F_y`` (k, n_wheels) and accelerations (k, n_dof), from the state
-    alone (each sample's region flags its own side of every kink)."""
+    alone (each sample's region flags its own side of every kink). ``kink`` is :data:`kinks`, passed as a
+    first-class function: referenced as a global, the cfunc would keep numba from caching this function."""
     n = ys.shape[1]
     nd = n // 2
     m = int(p0[0])
@@ -277,10 +274,7 @@ def record(t, ys, p0, forces, accelerations):
     wheel = np.empty((forces.shape[1], 2))
     dummy = np.empty((1, 1))
     for k in range(ys.shape[0]):
-        if m:
-            kinks_of(t[k], ys[k], p, g[0])
-            for i in range(m):
-                p[1 + i] = 1.0 if g[0, i] > 0.0 else 0.0
+        set_flags(kink, m, t[k], ys[k], p, g)
         creep_forces(t[k], ys[k], p, wheel)
         forces[k, :] = wheel[:, 1]
         evaluate(t[k], ys[k], p, rate, dummy, False)

@@ -74,7 +74,7 @@ def _brute_series(result: CriticalSpeeds, v: Variant, watch: int) -> list[Series
 
 def _row(v: Variant, r: CriticalSpeeds | None, td, num) -> str:
     if r is None:
-        return td(v.label) + td("task missing or failed", "") * 1 + "".join(td("") for _ in range(7))
+        return td(v.label) + td("task missing or failed") + "".join(td("") for _ in range(7))
     ramps = {x.deceleration: x for x in r.ramps}
     ramp_cells = "".join(num(_kmh(ramps[a].critical_speed)) if a in ramps else td("-") for a in (0.5, 0.1))
     hopf_f = r.hopf.frequency_hz if r.hopf is not None else math.nan

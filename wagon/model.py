@@ -493,6 +493,18 @@ MAX_SPEED_KMH = 500.0
 MAX_LATERAL_SPEED_KMH = 720.0
 
 
+def check_lateral_speed(speed_m_s: float) -> float:
+    """A lateral kind's speed [m/s], in [MIN_SPEED_KMH, MAX_LATERAL_SPEED_KMH]; ``ValueError`` naming ``speed``."""
+    return check_speed(speed_m_s, MAX_LATERAL_SPEED_KMH)
+
+
+def speedless_modes_error(model_kind: str) -> ComputationError:
+    """What a lateral kind's ``linear_modes()`` raises: its linearisation depends on the speed (creep damping
+    ``~ 1/V``), so its modes are ``linear_modes_at(speed)``'s (every engine's, one message)."""
+    return ComputationError(f"modes: the {model_kind} model's linearisation depends on the speed (creep damping "
+                            "~ 1/V); give a speed (linear_modes_at, or wagon-study modes --speed)")
+
+
 def max_speed_kmh(model_kind: str) -> float:
     """The highest speed [km/h] a model kind accepts: :data:`MAX_LATERAL_SPEED_KMH` for the lateral kinds,
     :data:`MAX_SPEED_KMH` for the wagon's."""

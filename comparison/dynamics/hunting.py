@@ -241,17 +241,17 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
     nan = math.nan
     i = _first_crossing(locus)
     if i is None:
-        return CriticalSpeeds(locus, None, None, nan, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model), (),
+        return CriticalSpeeds(locus, None, None, nan, nan, False, nan, (), (), (), nan, *_no_portrait(model), (),
                               Status.SOLVER_FAILURE,
                               f"no Hopf point in {speeds[0]:.6g}-{speeds[-1]:.6g} m/s: the largest real part of the "
                               "centred motion's eigenvalues does not turn positive there")
     hopf = hopf_point(model, float(speeds[i]), float(speeds[i + 1]))
     if not hopf.status.ok:
-        return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model), (),
+        return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), (), (), nan, *_no_portrait(model), (),
                               hopf.status, hopf.message)
     start = cycle_from_hopf(model, hopf, cfg.hopf_amplitude, monodromy=cfg.monodromy)
     if not start.status.ok:
-        return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), (), (), nan, *_NO_PORTRAIT(model), (),
+        return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), (), (), nan, *_no_portrait(model), (),
                               start.status, f"first cycle of the Hopf branch: {start.message}")
     branch = continue_cycles(model, start, ds=cfg.ds, n_points=cfg.n_points, v_min=float(speeds[0]),
                              v_max=float(speeds[-1]), hopf=hopf, state_scale=cfg.state_scale,
@@ -301,7 +301,7 @@ def _check_cycles(model: AutonomousModel, branch: CycleBranch, cfg: HuntingSetti
     return tuple(out)
 
 
-def _NO_PORTRAIT(model: AutonomousModel) -> tuple[np.ndarray, np.ndarray]:
+def _no_portrait(model: AutonomousModel) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(0), np.zeros((0, 2 * model.n_dof))
 
 
@@ -349,7 +349,7 @@ def _portrait(model: AutonomousModel, branch: CycleBranch | None, cycle: CycleRe
     if cycle is None:
         stable = [c for c in branch.cycles if c.stable] if branch is not None else []
         if not stable:
-            t, y = _NO_PORTRAIT(model)
+            t, y = _no_portrait(model)
             return math.nan, t, y, Status.SUCCESS, ""
         cycle = min(stable, key=lambda c: abs(c.speed - speed))
     t = np.linspace(0.0, cycle.period_s, n_samples)

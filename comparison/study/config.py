@@ -770,8 +770,9 @@ PAPER_FIGURE_SPEEDS_KMH = (70.0, 75.0, 85.0, 100.0, 110.0, 120.0)
 REPORT_PRESETS = ("paper", "empty-wagon", "empty-wagon-large-irregularity", "paper-fra-5", "empty-wagon-fra-5",
                   "paper-antiphase-rails", "paper-right-rail-flat", "cooperrider", "cooperrider-wheelset")
 #: The lateral kinds' cases (docs/model.md §7): each preset runs its kind alone, the hunting analysis only.
-LATERAL_CASES = (KindCases("bogie", ("cooperrider",), ("cooperrider",)),
-                 KindCases("wheelset", ("cooperrider-wheelset",), ("cooperrider-wheelset",)))
+BOGIE_CASES = KindCases("bogie", ("cooperrider",), ("cooperrider",))
+WHEELSET_CASES = KindCases("wheelset", ("cooperrider-wheelset",), ("cooperrider-wheelset",))
+LATERAL_CASES = (BOGIE_CASES, WHEELSET_CASES)
 #: The full 3D wagon: on identical rails (the paper's case: its reduction to the half model) and on the two
 #: unequal-rail presets (roll excited), which only the full model runs.
 FULL_PRESETS = ("paper", "paper-antiphase-rails", "paper-right-rail-flat")
@@ -902,7 +903,7 @@ def default_config() -> StudyConfig:
 #: The quick and tiny studies' full wagon: on identical rails in the paper case, alone on antiphase rails; and the
 #: single wheelset's hunting.
 QUICK_KIND_CASES = (KindCases(FULL_KIND, ("paper", "paper-antiphase-rails"), ("paper-antiphase-rails",)),
-                    LATERAL_CASES[1])
+                    WHEELSET_CASES)
 
 #: The quick and tiny studies' wheelset: 20 cycles of the branch and one ramp (measured on 2 cores: 0.6 s on the
 #: reference, 16 s on Exudyn with forward-difference monodromies).
