@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import exudyn as exu
 import numpy as np
 
-from mbs_models.engine import ExudynModel, build_model
-from mbs_models.solver import ChunkSolver
+from mbs_models.exudyn.engine import ExudynModel, build_model
+from mbs_models.exudyn.solver import ChunkSolver
 from wagon.model import SolverSettings
 from wagon.parameters import load_preset
 from wagon.units import kmh_to_m_s, m_s_to_kmh

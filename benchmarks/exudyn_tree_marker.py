@@ -1,15 +1,15 @@
 """What one spring-damper on a kinematic tree costs per Exudyn step: ``python -m benchmarks.exudyn_tree_marker``.
 
-The full wagon's car body and bogies are ``ObjectKinematicTree`` bodies (mbs_models/spatial.py, docs/model.md
+The full wagon's car body and bogies are ``ObjectKinematicTree`` bodies (mbs_models/exudyn/spatial.py, docs/model.md
 §2.5), and every suspension end on one of them is a ``MarkerKinematicTreeRigid``: 16 such markers per wagon
 (the four secondary suspensions have both ends on trees, the eight primary ones one end). A tree marker
 recomputes the tree's kinematics each time a connector reads it, so these markers, not the contacts, set the
 cost of a full-wagon step.
 
 This micro-benchmark isolates that cost. One body, the full layout's car body, is built as the engine builds it
-(:func:`mbs_models.spatial._add_tree`), and ``n`` vertical ``ObjectConnectorCartesianSpringDamper`` tie points
+(:func:`mbs_models.exudyn.spatial._add_tree`), and ``n`` vertical ``ObjectConnectorCartesianSpringDamper`` tie points
 of it to ground; the same with the body as a constrained ``NodeRigidBodyRxyz`` rigid body
-(:func:`mbs_models.spatial._add_rigid_body`, ``MarkerBodyPosition``) gives the cost of an ordinary marker. The
+(:func:`mbs_models.exudyn.spatial._add_rigid_body`, ``MarkerBodyPosition``) gives the cost of an ordinary marker. The
 cost per connector per step is the least-squares slope of the best RK44 wall time per step over ``n``; both
 bodies are timed in this process, one after the other, so only their difference and ratio mean anything on a
 loaded machine. Output is plain text; nothing is written to disk.
@@ -25,9 +25,9 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from mbs_models.planar import reference_heights_m
-from mbs_models.solver import DEFAULT_SOLVER, ChunkSolver, StepGrid
-from mbs_models.spatial import _add_rigid_body, _add_tree
+from mbs_models.exudyn.planar import reference_heights_m
+from mbs_models.exudyn.solver import DEFAULT_SOLVER, ChunkSolver, StepGrid
+from mbs_models.exudyn.spatial import _add_rigid_body, _add_tree
 from wagon.layout import layout
 from wagon.parameters import load_preset
 

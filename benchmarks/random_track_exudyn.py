@@ -8,7 +8,7 @@ A symbolic user function cannot index a table, so the stored profile reaches Exu
     interpolant the reference reads, so it differs from the reference by the interpolation error.
 (b) ``python``: a Python spring user function calling wagon.track.profile_irregularity (the interpolant).
 (c) ``symbolic``: the symbolic law reading three grid segments per wheel from symbolic variables that a
-    pre-step user function sets each step (mbs_models.contact.ProfileSegments, the engine's choice).
+    pre-step user function sets each step (mbs_models.exudyn.contact.ProfileSegments, the engine's choice).
 
 Each runs the quarter wagon (paper, FRA class 5, seed 0) at 100 km/h from static equilibrium with RK44 at
 1e-4 s; the wall time per step and the largest ``|q - q_reference| / range(q_reference)`` over the run are
@@ -31,10 +31,10 @@ from typing import Any
 import exudyn as exu
 import numpy as np
 
-import mbs_models.planar as planar
+import mbs_models.exudyn.planar as planar
 from comparison.pipeline.registry import build_model
-from mbs_models.contact import ProfileSegments
-from mbs_models.engine import build_model as build_exudyn
+from mbs_models.exudyn.contact import ProfileSegments
+from mbs_models.exudyn.engine import build_model as build_exudyn
 from wagon.parameters import load_preset
 from wagon.random_track import generate_track
 from wagon.track import RANDOM_PROFILE_DX_M, RANDOM_PROFILE_LENGTH_M

@@ -339,7 +339,7 @@ def _tangent_profile_row(size: FullSize, shots: dict[str, _Shot]) -> Row:
 def _marker_row(size: FullSize, full_step_us: float | None) -> Row:
     """Row 8h: Exudyn's cost per spring-damper on a kinematic-tree marker (benchmarks.exudyn_tree_marker)."""
     from benchmarks.exudyn_tree_marker import marker_cost
-    from mbs_models.spatial import is_tree
+    from mbs_models.exudyn.spatial import is_tree
     from wagon.layout import layout
     from wagon.parameters import load_preset
 

@@ -548,7 +548,7 @@ def workload_contact_floor(scale: Scale) -> list[Row]:
     return rows + _exudyn_step_rows(scale, repeats)
 
 
-#: The engine before its per-step cost changes (those of :mod:`mbs_models.solver`: the per-body sparse mass
+#: The engine before its per-step cost changes (those of :mod:`mbs_models.exudyn.solver`: the per-body sparse mass
 #: solve instead of the dense one, one solver object reused by every chunk), quarter wagon: ours / floor of the
 #: same process for ``simulate`` with a sample every 40 steps, and the cost of one chunk [us]. Measured with
 #: the new ``exudyn_step_cost.py`` run on the old engine: the last revision of ``mbs_models`` before those changes

@@ -8,7 +8,7 @@ is compared with Exudyn's RK44 step of the constrained body, the same tableau. E
 only when the step ends, so the stages see ``x`` drift by about ``h^2 a_x / 4`` and the step's ``y`` and ``phi``
 differ from the exact ones by far more than round-off. Giving ``x`` a huge mass (``--held-mass``) makes ``a_x``
 vanish at the stages, and the difference falls to round-off. That is the workaround the study uses
-(``mbs_models/lateral.py``).
+(``mbs_models/exudyn/lateral.py``).
 
 Run: ``python findings/exudyn_constraint_at_stages.py [--held-mass KG]``; prints one JSON line:
 ``exudyn_version``, ``difference`` (max over ``y, phi, y_dot, phi_dot`` of ``|Exudyn - exact|``, SI),

@@ -244,7 +244,7 @@ class ReferenceModel(WagonShape):
         """The RK4 step ``h = T / N`` [s] used at ``speed_m_s`` (``T`` the track's period).
 
         A track without a period (random) has no grid to divide: the step is ``solver.max_step_s``, the
-        same grid ``t0 + k h`` Exudyn's RK44 uses (mbs_models.engine), so the engines step alike.
+        same grid ``t0 + k h`` Exudyn's RK44 uses (mbs_models.exudyn.engine), so the engines step alike.
         """
         period = self.track.period(check_speed(speed_m_s))
         if period is None:

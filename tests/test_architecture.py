@@ -10,7 +10,7 @@ from comparison.pipeline.tasks import imported_modules
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = ("wagon", "reference_ode", "mbs_models", "comparison", "reports", "benchmarks")
 
-#: package -> project packages (and exudyn) it must never import
+#: package -> project packages (and exudyn) it must never import; the engine libraries' own rules are below
 FORBIDDEN = {
     "wagon": {"reference_ode", "mbs_models", "comparison", "reports", "benchmarks", "exudyn"},
     "reference_ode": {"mbs_models", "comparison", "reports", "benchmarks", "exudyn"},
@@ -49,29 +49,94 @@ def test_import_rules(package):
     assert not offenders, "\n".join(offenders)
 
 
-#: Scripts that measure Exudyn's own cost (its C++ floor, a kinematic-tree marker, a rejected contact candidate):
-#: they must build Exudyn objects
-#: directly, and they live outside the engine package so that no result key hashes them.
-ENGINE_MEASUREMENTS = {"benchmarks/exudyn_step_cost.py", "benchmarks/exudyn_tree_marker.py",
-                       "benchmarks/random_track_exudyn.py"}
+#: The multibody engines: subpackage of mbs_models -> the engine library that only it imports. A subpackage
+#: imports no other engine's subpackage or library (nor reference_ode: FORBIDDEN["mbs_models"]). An engine's
+#: folder that does not exist yet, or holds no module yet, passes every rule.
+ENGINE_LIBRARIES = {"exudyn": "exudyn", "mujoco": "mujoco"}
+
+#: Scripts that measure an engine's own cost (Exudyn's C++ floor, a kinematic-tree marker, a rejected contact
+#: candidate), by engine library: they must build the engine's objects directly, and they live outside the engine
+#: package so that no result key hashes them.
+ENGINE_MEASUREMENTS = {
+    "exudyn": {"benchmarks/exudyn_step_cost.py", "benchmarks/exudyn_tree_marker.py",
+               "benchmarks/random_track_exudyn.py"},
+}
 
 
-def test_only_mbs_models_imports_exudyn_among_packages():
+def _library_offenders(root: Path, library: str) -> list[str]:
+    """The project's modules under ``root`` that import ``library`` but are neither its engine's subpackage nor
+    one of its measurement scripts."""
+    (engine,) = (e for e, lib in ENGINE_LIBRARIES.items() if lib == library)
+    offenders = []
     for package in PROJECT:
-        if package == "mbs_models" or not (ROOT / package).exists():
-            continue
-        for path in (ROOT / package).rglob("*.py"):
-            if path.relative_to(ROOT).as_posix() in ENGINE_MEASUREMENTS:
+        for path in sorted((root / package).rglob("*.py")):
+            rel = path.relative_to(root).as_posix()
+            if rel.startswith(f"mbs_models/{engine}/") or rel in ENGINE_MEASUREMENTS.get(library, set()):
                 continue
-            assert "exudyn" not in _imports(path), path
+            if library in _imports(path):
+                offenders.append(f"{rel} imports {library}")
+    return offenders
+
+
+def _engine_offenders(root: Path, engine: str) -> list[str]:
+    """What the modules of ``mbs_models/<engine>`` under ``root`` import of another engine: its subpackage of
+    mbs_models or its library."""
+    others = set(ENGINE_LIBRARIES.values()) - {ENGINE_LIBRARIES[engine]}
+    offenders = []
+    for path in sorted((root / "mbs_models" / engine).rglob("*.py")):
+        for name in sorted(_modules(path)):
+            parts = name.split(".")
+            if (parts[0] == "mbs_models" and len(parts) > 1 and parts[1] != engine) or parts[0] in others:
+                offenders.append(f"{path.relative_to(root).as_posix()} imports {name}")
+    return offenders
+
+
+@pytest.mark.parametrize("library", sorted(ENGINE_LIBRARIES.values()))
+def test_only_its_engine_subpackage_imports_an_engine_library(library):
+    offenders = _library_offenders(ROOT, library)
+    assert not offenders, "\n".join(offenders)
+
+
+@pytest.mark.parametrize("engine", sorted(ENGINE_LIBRARIES))
+def test_an_engine_subpackage_imports_no_other_engine(engine):
+    offenders = _engine_offenders(ROOT, engine)
+    assert not offenders, "\n".join(offenders)
+
+
+def test_mbs_models_is_its_engine_subpackages_and_nothing_else():
+    """mbs_models/__init__.py is outside every engine's source package, so no code version hashes it: it holds
+    only its docstring, and every other module of mbs_models is in a registered engine subpackage."""
+    folder = ROOT / "mbs_models"
+    body = ast.parse((folder / "__init__.py").read_text(encoding="utf-8")).body
+    docstring_only = len(body) == 1 and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+        and isinstance(body[0].value.value, str)
+    assert docstring_only, "mbs_models/__init__.py holds only its docstring"
+    loose = sorted(p.name for p in folder.glob("*.py") if p.name != "__init__.py")
+    assert not loose, f"mbs_models/ holds only engine subpackages; loose modules: {loose}"
+    engines = {p.parent.relative_to(folder).parts[0] for p in folder.glob("*/**/*.py")}
+    unruled = engines - set(ENGINE_LIBRARIES)
+    assert not unruled, f"engine subpackages without import rules (ENGINE_LIBRARIES): {sorted(unruled)}"
+
+
+def test_engine_rules_catch_an_offender_and_pass_a_missing_engine(tmp_path):
+    (tmp_path / "mbs_models" / "exudyn").mkdir(parents=True)
+    (tmp_path / "mbs_models" / "exudyn" / "bad.py").write_text(
+        "import mujoco\nfrom mbs_models import mujoco as other\n", encoding="utf-8")
+    (tmp_path / "wagon").mkdir()
+    (tmp_path / "wagon" / "bad.py").write_text("def f():\n    import mujoco.viewer\n", encoding="utf-8")
+    assert _engine_offenders(tmp_path, "exudyn") == ["mbs_models/exudyn/bad.py imports mbs_models.mujoco",
+                                                     "mbs_models/exudyn/bad.py imports mujoco"]
+    assert sorted(_library_offenders(tmp_path, "mujoco")) == ["mbs_models/exudyn/bad.py imports mujoco",
+                                                              "wagon/bad.py imports mujoco"]
+    assert _engine_offenders(tmp_path, "mujoco") == [] and _library_offenders(tmp_path, "exudyn") == []
 
 
 def test_measurement_scripts_live_outside_the_engine_packages():
     for package in ("mbs_models", "reference_ode"):
-        scripts = sorted(p.name for p in (ROOT / package).glob("*.py")
+        scripts = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / package).rglob("*.py")
                          if "measure" in p.name or "convergence" in p.name)
         assert not scripts, f"{package} holds measurement scripts {scripts}: they belong in benchmarks/"
-    assert all((ROOT / path).is_file() for path in ENGINE_MEASUREMENTS)
+    assert all((ROOT / path).is_file() for paths in ENGINE_MEASUREMENTS.values() for path in paths)
 
 
 def test_comparison_is_three_layers_and_nothing_else():

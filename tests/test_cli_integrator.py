@@ -13,13 +13,13 @@ from wagon.model import SolverSettings
 
 
 def test_registry_lists_the_integrators_each_engine_accepts():
-    from mbs_models.solver import METHODS as EXUDYN_METHODS
+    from mbs_models.exudyn.solver import METHODS as EXUDYN_METHODS
     from reference_ode.model import _METHODS as REFERENCE_METHODS
 
     assert set(ENGINES["reference"].methods) == set(REFERENCE_METHODS)
     assert set(ENGINES["exudyn"].methods) == set(EXUDYN_METHODS)
     # the first is each engine's own default
-    from mbs_models.solver import DEFAULT_SOLVER
+    from mbs_models.exudyn.solver import DEFAULT_SOLVER
 
     assert ENGINES["exudyn"].methods[0] == DEFAULT_SOLVER.method
     assert ENGINES["reference"].methods[0] == SolverSettings().method

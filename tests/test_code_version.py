@@ -61,11 +61,13 @@ def test_an_engines_key_covers_what_its_tasks_import_and_nothing_else():
         assert not any(f.startswith(("reports/", "comparison/study/", "benchmarks/", "tests/")) for f in files)
         assert "comparison/pipeline/store.py" not in files  # where a result is kept is not how it is computed
     assert "reference_ode/model.py" in ref and not any(f.startswith("mbs_models/") for f in ref)
-    assert "mbs_models/engine.py" in exu and not any(f.startswith("reference_ode/") for f in exu)
+    assert "mbs_models/exudyn/engine.py" in exu and not any(f.startswith("reference_ode/") for f in exu)
+    # Exudyn's source package is a sub-folder: nothing of mbs_models beside it (another engine) enters its key
+    assert not any(f.startswith("mbs_models/") and not f.startswith("mbs_models/exudyn/") for f in exu)
 
 
-def test_an_edit_of_one_engine_leaves_the_others_keys(tmp_path, monkeypatch):
-    """Editing reference_ode's code re-keys the reference's tasks only."""
+def _copied_root(tmp_path, monkeypatch):
+    """The tasks module pointed at a copy of the computing packages, which a test may then edit."""
     import shutil
 
     from comparison.pipeline import tasks
@@ -75,6 +77,18 @@ def test_an_edit_of_one_engine_leaves_the_others_keys(tmp_path, monkeypatch):
         shutil.copytree(ROOT / source, root / source, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(tasks, "ROOT", root)
     tasks.code_version.cache_clear()
+    return tasks, root
+
+
+def _append_code(path: Path, code: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = path.read_text(encoding="utf-8") if path.exists() else ""
+    path.write_text(text + f"\n{code}\n", encoding="utf-8")
+
+
+def test_an_edit_of_one_engine_leaves_the_others_keys(tmp_path, monkeypatch):
+    """Editing reference_ode's code re-keys the reference's tasks only."""
+    tasks, root = _copied_root(tmp_path, monkeypatch)
     try:
         before = {e: tasks.code_version(e) for e in ("reference", "exudyn")}
         newton = root / "reference_ode" / "newton.py"
@@ -85,3 +99,26 @@ def test_an_edit_of_one_engine_leaves_the_others_keys(tmp_path, monkeypatch):
         tasks.code_version.cache_clear()
     assert after["exudyn"] == before["exudyn"]
     assert after["reference"] != before["reference"]
+
+
+def test_an_edit_of_a_sibling_engine_in_mbs_models_leaves_exudyns_key(tmp_path, monkeypatch):
+    """Exudyn's source package is mbs_models/exudyn, beside mbs_models/mujoco: code added to the sibling (a
+    package of its own, with its folder among the computing sources as a registered engine's is) re-keys
+    none of Exudyn's tasks, while an edit in mbs_models/exudyn does."""
+    tasks, root = _copied_root(tmp_path, monkeypatch)
+    monkeypatch.setattr(tasks, "COMPUTING_SOURCES", (*tasks.COMPUTING_SOURCES, "mbs_models/mujoco"))
+    try:
+        before = {e: tasks.code_version(e) for e in ("reference", "exudyn")}
+        _append_code(root / "mbs_models" / "mujoco" / "__init__.py", "EDITED = 1")
+        _append_code(root / "mbs_models" / "mujoco" / "edited.py", "EDITED = 2")
+        tasks.code_version.cache_clear()
+        sibling = {e: tasks.code_version(e) for e in ("reference", "exudyn")}
+        exudyn_files = {p.relative_to(root).as_posix() for p in tasks.computing_files("exudyn")}
+        _append_code(root / "mbs_models" / "exudyn" / "copies.py", "EDITED = 3")
+        tasks.code_version.cache_clear()
+        own = tasks.code_version("exudyn")
+    finally:
+        tasks.code_version.cache_clear()
+    assert sibling == before
+    assert not any(f.startswith("mbs_models/mujoco/") for f in exudyn_files)
+    assert "mbs_models/exudyn/copies.py" in exudyn_files and own != before["exudyn"]

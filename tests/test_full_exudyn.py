@@ -12,14 +12,14 @@ import exudyn.itemInterface as eii
 import numpy as np
 import pytest
 
-import mbs_models
+import mbs_models.exudyn
 import reference_ode
 from comparison.dynamics.orbits import first_periodic_section, seed_from_static, shoot_orbit
 from comparison.pipeline.registry import engine_spec
 from comparison.study.metrics import relative_max_difference
-from mbs_models.planar import PlanarSystem
-from mbs_models.solver import ChunkSolver, StepGrid, silent_settings
-from mbs_models.spatial import SpatialSystem
+from mbs_models.exudyn.planar import PlanarSystem
+from mbs_models.exudyn.solver import ChunkSolver, StepGrid, silent_settings
+from mbs_models.exudyn.spatial import SpatialSystem
 from wagon.layout import layout
 from wagon.model import steps_per_period
 from wagon.parameters import load_preset
@@ -34,12 +34,12 @@ TOL = engine_spec("exudyn").tolerances
 
 @pytest.fixture(scope="module")
 def full():
-    return mbs_models.build_model(PARAMS, "full")
+    return mbs_models.exudyn.build_model(PARAMS, "full")
 
 
 @pytest.fixture(scope="module")
 def half():
-    return mbs_models.build_model(PARAMS, "half")
+    return mbs_models.exudyn.build_model(PARAMS, "half")
 
 
 def _symmetric(model):
@@ -167,7 +167,7 @@ def test_tree_mass_matrix_is_the_constrained_body_with_its_yaw_inertia(full):
 
 
 def test_constrained_rigid_body_under_an_explicit_solver_is_not_the_constrained_body():
-    """Why the car body and bogies are kinematic trees (mbs_models/spatial.py): Exudyn's explicit solvers
+    """Why the car body and bogies are kinematic trees (mbs_models/exudyn/spatial.py): Exudyn's explicit solvers
     zero the constrained components of the unconstrained ``M^-1 f``, which is wrong when ``M`` couples
     them to the free ones (roll and yaw of a pitched body). Measured here on the car body's inertias."""
     body = layout(PARAMS, "full").body("carbody")
@@ -298,7 +298,7 @@ UNEQUAL = ("paper-antiphase-rails", "paper-right-rail-flat")
 @pytest.fixture(scope="module", params=UNEQUAL)
 def unequal(request):
     params = load_preset(request.param)
-    return mbs_models.build_model(params, "full"), reference_ode.build_model(params, "full", kinematics="exact")
+    return mbs_models.exudyn.build_model(params, "full"), reference_ode.build_model(params, "full", kinematics="exact")
 
 
 def test_unequal_rails_static_and_modes_match_reference_exact(unequal):

@@ -17,7 +17,7 @@ import json
 import numpy as np
 import pytest
 
-import mbs_models
+import mbs_models.exudyn
 import reference_ode
 from comparison.pipeline.registry import build_model
 from reference_ode import full, full_kernels
@@ -170,8 +170,8 @@ def test_reference_full_on_identical_rails_is_the_half_model_with_roll_zero(kin,
 
 def test_exudyn_full_on_identical_rails_is_the_half_model_with_roll_zero(params):
     t = np.linspace(0.0, 2.0, 201)
-    half = mbs_models.build_model(params, "half")
-    model = mbs_models.build_model(params, "full")
+    half = mbs_models.exudyn.build_model(params, "half")
+    model = mbs_models.exudyn.build_model(params, "full")
     model.track = _identical_rails(model.track)
     tf = model.simulate(model.static_equilibrium().state(), t, SPEED)
     th = half.simulate(half.static_equilibrium().state(), t, SPEED)
@@ -191,7 +191,7 @@ def test_exudyn_python_and_symbolic_profile_laws_agree_on_the_full_wagon(params)
     t = np.linspace(0.0, 1.0, 101)
     runs = []
     for cf in ("symbolic", "python"):
-        m = mbs_models.build_model(params, "full", contact_function=cf)
+        m = mbs_models.exudyn.build_model(params, "full", contact_function=cf)
         runs.append(m.simulate(m.static_equilibrium().state(), t, SPEED))
         assert runs[-1].status.ok, runs[-1].message
     n = runs[0].y.shape[1] // 2

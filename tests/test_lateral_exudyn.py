@@ -13,7 +13,7 @@ pure engine error:
 - flows of perturbed copies are independent rows equal to ``simulate``; the ramp at zero deceleration is the
   constant-speed run; bad input is refused by name.
 
-Measured values are stated beside each bound (``mbs_models.lateral`` module docstring for the cost per step).
+Measured values are stated beside each bound (``mbs_models.exudyn.lateral`` module docstring for the cost per step).
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import mbs_models
+import mbs_models.exudyn
 import reference_ode
-from mbs_models.lateral import ExudynLateralModel, LateralSystem, ODE2Evaluator
+from mbs_models.exudyn.lateral import ExudynLateralModel, LateralSystem, ODE2Evaluator
 from wagon.model import ComputationError, SolverSettings, Status
 from wagon.parameters import load_preset
 
@@ -60,7 +60,7 @@ def params(kind):
 
 @pytest.fixture(scope="module")
 def exudyn(params, kind):
-    return mbs_models.build_model(params, kind)
+    return mbs_models.exudyn.build_model(params, kind)
 
 
 @pytest.fixture(scope="module")
@@ -214,7 +214,7 @@ def test_flange_contact_costs_order_two_at_the_kinks(params, kind):
     delta = params.lateral.flange_clearance_m
     diffs = []
     for h in (2e-4, 1e-4, 5e-5, 2.5e-5):
-        exudyn = mbs_models.build_model(params, kind, solver=SolverSettings(method="rk44", max_step_s=h))
+        exudyn = mbs_models.exudyn.build_model(params, kind, solver=SolverSettings(method="rk44", max_step_s=h))
         reference = reference_ode.build_model(params, kind, kinematics="exact", solver=SolverSettings(max_step_s=h))
         diff = np.max(np.abs(exudyn.flow(y0[None], 0.0, duration, speed).y[0]
                              - reference.flow(y0[None], 0.0, duration, speed).y[0]))
@@ -223,7 +223,7 @@ def test_flange_contact_costs_order_two_at_the_kinks(params, kind):
     # an eighth of the step: faster than h (8), as h^2 (64) on average; measured 34 (bogie), 13 (wheelset)
     assert diffs[-1] < diffs[0] / 8.0
     # before the first crossing of |y| = delta the two runs are the same stages; after it they are not
-    exudyn = mbs_models.build_model(params, kind)
+    exudyn = mbs_models.exudyn.build_model(params, kind)
     reference = reference_ode.build_model(params, kind, kinematics="exact")
     t_eval = np.linspace(0.0, duration, 1001)
     got, expected = exudyn.simulate(y0, t_eval, speed), reference.simulate(y0, t_eval, speed)
@@ -254,7 +254,8 @@ def test_exudyn_alone_converges_with_order_two_through_flange_contact(params, ki
         .flow(starts, 0.0, 0.4, speed).y
     steps = np.array([8e-4, 4e-4, 2e-4, 1e-4])
     errors = np.array([
-        np.mean(np.max(np.abs(mbs_models.build_model(params, kind, solver=SolverSettings(method="rk44", max_step_s=h))
+        np.mean(np.max(np.abs(mbs_models.exudyn.build_model(params, kind,
+                                                            solver=SolverSettings(method="rk44", max_step_s=h))
                               .flow(starts, 0.0, 0.4, speed).y - truth), axis=1))
         for h in steps])
     order = np.polyfit(np.log(steps), np.log(errors), 1)[0]
@@ -288,8 +289,9 @@ def test_flow_rows_are_independent_and_equal_simulate(exudyn, kind):
 def test_compiled_and_python_contact_functions_agree(params, kind):
     """The compiled law is :mod:`wagon.creep` as it stands: the uncompiled fallback gives the same run bit for bit
     (0.3 s at 70 m/s from 5 mm, through flange contact for the bogie)."""
-    y0 = _start(len(mbs_models.build_model(params, kind).state_names) // 2, 5e-3)
-    runs = [mbs_models.build_model(params, kind, contact_function=cf).simulate(y0, np.linspace(0.0, 0.3, 4), 70.0)
+    y0 = _start(len(mbs_models.exudyn.build_model(params, kind).state_names) // 2, 5e-3)
+    runs = [mbs_models.exudyn.build_model(params, kind, contact_function=cf)
+            .simulate(y0, np.linspace(0.0, 0.3, 4), 70.0)
             for cf in ("compiled", "python")]
     np.testing.assert_array_equal(runs[0].y, runs[1].y)
     np.testing.assert_array_equal(runs[0].contact_forces, runs[1].contact_forces)
@@ -347,14 +349,14 @@ def test_bad_input_is_refused_by_name(exudyn, params, kind):
     assert exudyn.vector_field(y0, 199.0).shape == y0.shape  # lateral kinds run to 200 m/s
     for method in ("rk4", "dopri5", "genalpha"):
         with pytest.raises(ValueError, match="^solver.method: ") as info:
-            mbs_models.build_model(params, kind, solver=SolverSettings(method=method))
+            mbs_models.exudyn.build_model(params, kind, solver=SolverSettings(method=method))
         assert "\n" not in str(info.value)
     with pytest.raises(ValueError, match="^contact_function: "):
-        mbs_models.build_model(params, kind, contact_function="symbolic")
+        mbs_models.exudyn.build_model(params, kind, contact_function="symbolic")
     with pytest.raises(ValueError, match="^kinematics: "):
-        mbs_models.build_model(params, kind, kinematics="paper")
+        mbs_models.exudyn.build_model(params, kind, kinematics="paper")
     with pytest.raises(ValueError, match=r"^lateral: the \w+ model needs a \[lateral\] section"):
-        mbs_models.build_model(load_preset("paper"), kind)
+        mbs_models.exudyn.build_model(load_preset("paper"), kind)
     with pytest.raises(ValueError, match="^y0: "):
         exudyn.simulate(np.zeros(3), np.array([0.0, 1.0]), 40.0)
     with pytest.raises(ValueError, match="^t_eval: "):

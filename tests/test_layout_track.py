@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from toy_models import ForcedOscillator
 
-import mbs_models
+import mbs_models.exudyn
 import reference_ode
 from comparison.dynamics.orbits import shoot_orbit
 from comparison.dynamics.signals import compute_signals
-from mbs_models.planar import check_planar
+from mbs_models.exudyn.planar import check_planar
 from reference_ode.matrices import topology_of
 from wagon import layout as wl
 from wagon.model import MODEL_KINDS, contact_names, dof_names, n_wheels, state_names
@@ -184,7 +184,7 @@ def test_random_track_has_no_period():
 
 @pytest.mark.parametrize("engine", ["reference", "exudyn"])
 def test_both_engines_carry_the_track_and_layout(engine):
-    build = reference_ode.build_model if engine == "reference" else mbs_models.build_model
+    build = reference_ode.build_model if engine == "reference" else mbs_models.exudyn.build_model
     m = build(PAPER, "half")
     assert m.layout == wl.layout(PAPER, "half")
     assert m.track == wagon_track(PAPER, m.layout)

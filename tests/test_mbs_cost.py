@@ -8,10 +8,10 @@ import exudyn as exu
 import numpy as np
 import pytest
 
-import mbs_models
+import mbs_models.exudyn
 from benchmarks import exudyn_step_cost as measure
-from mbs_models.planar import PlanarSystem
-from mbs_models.solver import ChunkSolver, dynamic_settings
+from mbs_models.exudyn.planar import PlanarSystem
+from mbs_models.exudyn.solver import ChunkSolver, dynamic_settings
 from wagon.model import SolverSettings
 from wagon.parameters import load_preset
 from wagon.track import forcing_period_s
@@ -38,7 +38,7 @@ def test_per_body_mass_solve_gives_the_dense_results(model, solver):
     Measured bit-identical (every mass matrix is diagonal, both take ``1/m``); 1e-12 relative
     allows for another Exudyn build ordering the products differently.
     """
-    m = mbs_models.build_model(PARAMS, model, solver=solver)
+    m = mbs_models.exudyn.build_model(PARAMS, model, solver=solver)
     rng = np.random.default_rng(13)
     y0s = m.static_equilibrium().state()[None, :] + rng.normal(scale=1e-4, size=(3, 2 * m.n_dof))
     out = []
@@ -69,21 +69,21 @@ def test_simulate_reuses_one_solver_and_never_resets_the_state(monkeypatch):
         sets.append(1)
         real_set(self, ys)
 
-    m = mbs_models.build_model(PARAMS, "quarter")
+    m = mbs_models.exudyn.build_model(PARAMS, "quarter")
     y0 = m.static_equilibrium().state()
     monkeypatch.setattr(exu, "MainSolverExplicit", counting_solver)
     monkeypatch.setattr(PlanarSystem, "set_state", counting_set)
     traj = m.simulate(y0, np.arange(11) * PERIOD / 40, SPEED)
     assert traj.status.ok, traj.message
     # one integrating solver per simulate, not one per chunk, plus the acceleration evaluator (a second solver
-    # object that never steps: Trajectory.accelerations, mbs_models/engine.py)
+    # object that never steps: Trajectory.accelerations, mbs_models/exudyn/engine.py)
     assert len(made) == 2
     assert len(sets) == 1  # y0 only; each chunk's end becomes the next start inside Exudyn
 
 
 def test_carry_over_is_set_state_of_the_current_state():
     """After a solve, ``carry_over`` returns the current state and makes it the next solve's start."""
-    m = mbs_models.build_model(PARAMS, "quarter")
+    m = mbs_models.exudyn.build_model(PARAMS, "quarter")
     y0 = m.static_equilibrium().state()
     ps = m._system(2, SPEED, flat_track=False)
     ps.set_state(np.vstack([y0, y0 * 1.01]))

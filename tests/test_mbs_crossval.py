@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-import mbs_models
+import mbs_models.exudyn
 import reference_ode
 from wagon.parameters import load_preset
 from wagon.track import forcing_period_s
@@ -24,7 +24,7 @@ MODELS = ("quarter", "half")
 def engines(request):
     model = request.param
     return (
-        mbs_models.build_model(PARAMS, model),
+        mbs_models.exudyn.build_model(PARAMS, model),
         reference_ode.build_model(PARAMS, model, kinematics="exact"),
         reference_ode.build_model(PARAMS, model, kinematics="paper"),
     )

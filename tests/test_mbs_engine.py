@@ -1,12 +1,12 @@
-"""Standalone tests of the Exudyn wagon (mbs_models): answers known by hand, not from the reference."""
+"""Standalone tests of the Exudyn wagon (mbs_models.exudyn): answers known by hand, not from the reference."""
 
 import math
 
 import numpy as np
 import pytest
 
-import mbs_models
-from mbs_models.contact import WheelContact, evaluate_symbolic, python_user_function
+import mbs_models.exudyn
+from mbs_models.exudyn.contact import WheelContact, evaluate_symbolic, python_user_function
 from wagon.contact import hertz_compression, hertz_force, hertz_stiffness
 from wagon.model import SolverSettings, Status
 from wagon.parameters import load_preset
@@ -16,39 +16,39 @@ PARAMS = load_preset("paper")
 SPEED = 100 / 3.6  # m/s, the paper's headline speed
 PERIOD = PARAMS.track.irregularity_wavelength_m / SPEED
 #: Exudyn's static Newton runs to 1e-12 relative with a residual of ~1e-14 of the weights
-#: (mbs_models.solver.NEWTON_RELATIVE_TOLERANCE); 1e-10 leaves two orders of margin.
+#: (mbs_models.exudyn.solver.NEWTON_RELATIVE_TOLERANCE); 1e-10 leaves two orders of margin.
 STATIC_RTOL = 1e-10
 
 
 @pytest.fixture(scope="module")
 def quarter():
-    return mbs_models.build_model(PARAMS, "quarter")
+    return mbs_models.exudyn.build_model(PARAMS, "quarter")
 
 
 @pytest.fixture(scope="module")
 def half():
-    return mbs_models.build_model(PARAMS, "half")
+    return mbs_models.exudyn.build_model(PARAMS, "half")
 
 
 def test_layout_is_the_design_topology():
     l, L = PARAMS.secondary_lever_arm_m, PARAMS.primary_lever_arm_m
-    q = mbs_models.build_model(PARAMS, "quarter").layout  # the layout the Exudyn system is built from
+    q = mbs_models.exudyn.build_model(PARAMS, "quarter").layout  # the layout the Exudyn system is built from
     links = {k.name: k for k in q.suspensions}
     assert links["secondary_bogie"].upper.body == "carbody" and links["secondary_bogie"].upper.s_m == -l
     assert links["secondary_ground"].lower.body is None and links["secondary_ground"].upper.s_m == l
     assert [links[f"primary_wheelset{i}"].upper.s_m for i in (1, 2)] == [-L, L]
-    h = mbs_models.build_model(PARAMS, "half").layout
+    h = mbs_models.exudyn.build_model(PARAMS, "half").layout
     assert [b.s_m for b in h.bodies if b.role == "wheelset"] == [-l - L, -l + L, l - L, l + L]
     assert h.wheel_offsets_m == (0.0, 2 * L, 2 * l, 2 * l + 2 * L)
 
 
 def test_paper_kinematics_is_rejected():
     with pytest.raises(ValueError, match="exact"):
-        mbs_models.build_model(PARAMS, "quarter", kinematics="paper")
+        mbs_models.exudyn.build_model(PARAMS, "quarter", kinematics="paper")
     with pytest.raises(ValueError, match="contact_function"):
-        mbs_models.build_model(PARAMS, "quarter", contact_function="numba")
+        mbs_models.exudyn.build_model(PARAMS, "quarter", contact_function="numba")
     with pytest.raises(ValueError, match="solver.method"):
-        mbs_models.build_model(PARAMS, "quarter", solver=SolverSettings(method="rk4"))
+        mbs_models.exudyn.build_model(PARAMS, "quarter", solver=SolverSettings(method="rk4"))
 
 
 def test_half_static_equilibrium_by_hand(half):
@@ -66,7 +66,7 @@ def test_half_static_equilibrium_by_hand(half):
     eq = half.static_equilibrium()
     np.testing.assert_allclose(eq.q, expected, rtol=STATIC_RTOL, atol=1e-14)
     np.testing.assert_allclose(eq.contact_forces, f_wheel, rtol=STATIC_RTOL)
-    assert eq.residual < 1e-12  # Newton to 1e-12 (mbs_models.solver)
+    assert eq.residual < 1e-12  # Newton to 1e-12 (mbs_models.exudyn.solver)
 
 
 def test_quarter_static_equilibrium_by_hand_exact_kinematics(quarter):
@@ -118,7 +118,7 @@ def test_linearisation_matches_hand_tangents(quarter):
     np.testing.assert_allclose(K[1, 1], 2 * k1 * l**2 * cos2, rtol=1e-9)
     np.testing.assert_allclose(D[1, 1], 2 * c1 * l**2 * cos2, rtol=1e-9)
     k_hertz = hertz_stiffness(eq.q[4], PARAMS.hertz_coefficient)
-    # 1e-7: forward-difference Jacobian of the user function (error h / 4 delta = 2.5e-8, mbs_models.solver)
+    # 1e-7: forward-difference Jacobian of the user function (error h / 4 delta = 2.5e-8, mbs_models.exudyn.solver)
     np.testing.assert_allclose(K[4, 4], k2 + k_hertz, rtol=1e-7)
     np.testing.assert_allclose(K, K.T, rtol=0, atol=1e-7 * np.abs(K).max())  # conservative springs
 
@@ -159,8 +159,8 @@ def test_symbolic_python_and_wagon_contact_agree():
 
 
 def test_symbolic_and_python_simulations_agree():
-    sym = mbs_models.build_model(PARAMS, "quarter", contact_function="symbolic")
-    py = mbs_models.build_model(PARAMS, "quarter", contact_function="python")
+    sym = mbs_models.exudyn.build_model(PARAMS, "quarter", contact_function="symbolic")
+    py = mbs_models.exudyn.build_model(PARAMS, "quarter", contact_function="python")
     y0 = sym.static_equilibrium().state()
     t = np.linspace(0.0, 0.3, 7)
     a = sym.simulate(y0, t, SPEED)
@@ -172,7 +172,7 @@ def test_symbolic_and_python_simulations_agree():
 
 
 def test_linear_contact_is_the_tangent_spring(quarter):
-    lin = mbs_models.build_model(PARAMS, "quarter", contact_function="linear")
+    lin = mbs_models.exudyn.build_model(PARAMS, "quarter", contact_function="linear")
     y0 = quarter.static_equilibrium().state()
     traj = lin.simulate(y0, np.array([0.0, 0.5]), SPEED)
     # the linear spring carries the static force at the static state: the wagon stays at rest
@@ -185,7 +185,7 @@ def test_linear_contact_is_the_tangent_spring(quarter):
 
 def test_blowup_is_a_status_not_an_exception():
     # RK44 is stable for omega h < 2.8; the 326 Hz wheelset modes at h = 5 ms give omega h = 10
-    unstable = mbs_models.build_model(PARAMS, "quarter", solver=SolverSettings(method="rk44", max_step_s=5e-3))
+    unstable = mbs_models.exudyn.build_model(PARAMS, "quarter", solver=SolverSettings(method="rk44", max_step_s=5e-3))
     y0 = unstable.static_equilibrium().state()
     t = np.linspace(0.0, 20.0, 41)
     traj = unstable.simulate(y0, t, SPEED)
@@ -199,7 +199,7 @@ def test_nothing_printed_and_nothing_written(capfd, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     for contact in ("symbolic", "python", "linear"):
         for method in ("rk44", "dopri5", "genalpha"):
-            m = mbs_models.build_model(
+            m = mbs_models.exudyn.build_model(
                 PARAMS, "quarter", contact_function=contact, solver=SolverSettings(method=method, max_step_s=1e-3)
             )
             y0 = m.static_equilibrium().state()
@@ -223,7 +223,8 @@ def test_stroboscopic_samples_are_whole_periods(quarter):
 
 
 def _one_period(method, max_step_s, **tol):
-    m = mbs_models.build_model(PARAMS, "quarter", solver=SolverSettings(method=method, max_step_s=max_step_s, **tol))
+    m = mbs_models.exudyn.build_model(PARAMS, "quarter",
+                                      solver=SolverSettings(method=method, max_step_s=max_step_s, **tol))
     y0 = m.static_equilibrium().state()
     return m.flow(y0[None, :], 0.0, PERIOD, SPEED).y[0]
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from comparison.pipeline.registry import build_model
-from mbs_models.engine import build_model as build_exudyn
+from mbs_models.exudyn.engine import build_model as build_exudyn
 from wagon.contact import hertz_compression, hertz_force
 from wagon.model import Status
 from wagon.parameters import load_preset

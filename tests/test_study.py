@@ -77,7 +77,7 @@ def test_attractor_signals_start_on_the_orbit_of_their_speed():
 def test_every_task_records_its_engines_own_solver():
     import dataclasses
 
-    from mbs_models.solver import DEFAULT_SOLVER
+    from mbs_models.exudyn.solver import DEFAULT_SOLVER
     from reference_ode.model import ReferenceModel
 
     # the engines' own defaults, read from the engines (the study states them, never changes them)

@@ -5,7 +5,7 @@ builder in :data:`LAYOUT_BUILDERS` (docs/model.md §2). Everything else about a 
 the state names and ``n_dof`` (:attr:`Layout.dof_names`, in body order, each body's coordinates in its
 order), the contact names and ``n_wheels``, and each wheel's offset along the track. Each engine builds
 from the same layout in its own way (``reference_ode.matrices`` assembles ``M, C, K, H, F_g``;
-``mbs_models.planar`` creates bodies, markers and connectors); neither reads the other's matrices.
+``mbs_models.exudyn.planar`` creates bodies, markers and connectors); neither reads the other's matrices.
 
 Geometry (docs/model.md §1.1): ``s`` is the longitudinal position, growing rearward; ``y`` is lateral,
 positive to the left of a person facing the direction of travel; displacements are positive downward. A

@@ -1,7 +1,7 @@
 """The ``Model`` protocol both engines implement, and the typed results they return.
 
 Everything that crosses the boundary between an engine (``reference_ode``,
-``mbs_models``, each for the quarter, half and full wagon) and the analyses (``comparison``) is defined
+``mbs_models.exudyn``, each for the quarter, half and full wagon) and the analyses (``comparison``) is defined
 here: state names, :class:`Status`, :class:`Trajectory`, :class:`FlowResult`,
 :class:`TangentFlow`, :class:`StaticEquilibrium`, :class:`LinearModes`, :class:`SolverSettings`, and
 :func:`check_static_equilibrium`, the one plausibility check of a static

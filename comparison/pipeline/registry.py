@@ -90,7 +90,9 @@ class EngineSpec:
         ``factory(params, model, *, kinematics, solver, **options) -> Model``
         (``solver=None`` means the engine's default).
     source_package : str
-        The top-level package holding the engine's code (hashed into the code version).
+        The folder holding the engine's code, relative to the project root with ``/`` (a top-level package,
+        ``"reference_ode"``, or a subpackage, ``"mbs_models/exudyn"``): of its files, those its factory imports
+        are hashed into the code version, and no other engine's are.
     models : tuple of str
         Model kinds (:data:`wagon.model.MODEL_KINDS`) it builds.
     kinematics : tuple of str
@@ -171,7 +173,7 @@ ENGINES: dict[str, EngineSpec] = {
             tangent_methods=("rk4",), trajectory_solver=REFERENCE_TRAJECTORY_SOLVER, distributions=("numba",),
         ),
         EngineSpec(
-            name="exudyn", label="Exudyn", factory="mbs_models:build_model", source_package="mbs_models",
+            name="exudyn", label="Exudyn", factory="mbs_models.exudyn:build_model", source_package="mbs_models/exudyn",
             models=("quarter", "half", "full", "wheelset", "bogie"), kinematics=("exact",),
             methods=("rk44", "dopri5", "genalpha"),
             relative_cost=EXUDYN_RELATIVE_COST, distributions=("exudyn",),

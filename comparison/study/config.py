@@ -83,7 +83,7 @@ class Variant:
 
 #: Each engine's own default integrator, stated so that every task's key records it:
 #: reference_ode's compiled RK4 (wagon.model.SolverSettings default) and Exudyn's RK44
-#: (mbs_models.solver.DEFAULT_SOLVER), both with fixed steps h <= 1e-4 s dividing T. An engine's default is
+#: (mbs_models.exudyn.solver.DEFAULT_SOLVER), both with fixed steps h <= 1e-4 s dividing T. An engine's default is
 #: the first integrator of its registry entry; the step is the study's.
 STUDY_MAX_STEP_S = 1.0e-4
 

@@ -17,7 +17,7 @@ perturbation of the initial state by 1e-12 stays ~1e-12 (no transient sensitivit
 Poincaré difference of 1.7e-4 came from neither: Exudyn's ``simulate`` stretched each chunk to end
 on a dense sample off the step grid (``T/32`` is 202.5 steps at 60 km/h), so its steps in the
 sampled window were not the reference's; with contact loss that step placement alone moved the
-samples by 1.7e-4. Fixed in :meth:`mbs_models.engine.ExudynModel.simulate` (partial step from the
+samples by 1.7e-4. Fixed in :meth:`mbs_models.exudyn.engine.ExudynModel.simulate` (partial step from the
 last grid point, as the reference does): now 5e-13.
 """
 

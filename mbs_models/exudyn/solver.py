@@ -217,7 +217,7 @@ class ODE2Accelerations:
     cost) and leave a stage's there.
 
     The planar wagon's only constraints fix the car body's and bogies' horizontal coordinate to ground
-    (:mod:`mbs_models.planar`) and no force acts along it, so the unconstrained ``M^-1 f`` is the
+    (:mod:`mbs_models.exudyn.planar`) and no force acts along it, so the unconstrained ``M^-1 f`` is the
     constrained system's acceleration (zero along the fixed coordinates).
 
     Parameters

@@ -68,8 +68,8 @@ import exudyn.itemInterface as eii
 import numba
 import numpy as np
 
-from mbs_models.copies import ExudynCopies
-from mbs_models.solver import DEFAULT_SOLVER, GRID_TOLERANCE, StepGrid, silent_settings, solve_chunk
+from mbs_models.exudyn.copies import ExudynCopies
+from mbs_models.exudyn.solver import DEFAULT_SOLVER, GRID_TOLERANCE, StepGrid, silent_settings, solve_chunk
 from wagon.creep import flange_force, wheelset_creep
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
@@ -364,7 +364,7 @@ class LateralSystem(ExudynCopies):
 class ODE2Evaluator:
     """Exudyn's own ODE2 right-hand side ``f(t, q, q')`` and accelerations ``M^-1 f`` of a system's current state.
 
-    As :class:`mbs_models.solver.ODE2Accelerations`, with :func:`lateral_settings` (the contact's GenericODE2
+    As :class:`mbs_models.exudyn.solver.ODE2Accelerations`, with :func:`lateral_settings` (the contact's GenericODE2
     refuses the per-body mass inverse that the vertical systems use): a second explicit solver object,
     initialised once on the system, that never steps. The mass matrix is constant (every item's is), so it is
     read once. The held ``x`` coordinates come out with ``f_x / M`` (:data:`HELD_LONGITUDINAL_INERTIA_KG`);
@@ -395,8 +395,9 @@ class ODE2Evaluator:
 
 
 class _Runner:
-    """One Exudyn RK44 solve per chunk ``[t_a, t_b]`` in ``n`` fixed steps (as :class:`mbs_models.solver.ChunkSolver`,
-    with :func:`lateral_settings`); one solver object serves every chunk (``SolveSystem`` re-initialises it)."""
+    """One Exudyn RK44 solve per chunk ``[t_a, t_b]`` in ``n`` fixed steps (as
+    :class:`mbs_models.exudyn.solver.ChunkSolver`, with :func:`lateral_settings`); one solver object serves every
+    chunk (``SolveSystem`` re-initialises it)."""
 
     def __init__(self) -> None:
         self.settings = lateral_settings()
@@ -644,7 +645,7 @@ class ExudynLateralModel(WagonShape):
 
 def build_lateral_model(params: WagonParameters, model: str, solver: SolverSettings | None = None,
                         contact_function: str | None = None) -> ExudynLateralModel:
-    """:class:`ExudynLateralModel` with the defaults: ``solver`` :data:`mbs_models.solver.DEFAULT_SOLVER`,
+    """:class:`ExudynLateralModel` with the defaults: ``solver`` :data:`mbs_models.exudyn.solver.DEFAULT_SOLVER`,
     ``contact_function`` ``"compiled"``."""
     return ExudynLateralModel(params, model, solver if solver is not None else DEFAULT_SOLVER,
                               contact_function if contact_function is not None else CONTACT_FUNCTIONS[0])

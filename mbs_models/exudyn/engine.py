@@ -13,10 +13,10 @@ import math
 import exudyn as exu
 import numpy as np
 
-from mbs_models.contact import CONTACT_FUNCTIONS, check_profile_step
-from mbs_models.lateral import ExudynLateralModel, build_lateral_model
-from mbs_models.planar import LinearContact, PlanarSystem, check_planar
-from mbs_models.solver import (
+from mbs_models.exudyn.contact import CONTACT_FUNCTIONS, check_profile_step
+from mbs_models.exudyn.lateral import ExudynLateralModel, build_lateral_model
+from mbs_models.exudyn.planar import LinearContact, PlanarSystem, check_planar
+from mbs_models.exudyn.solver import (
     DEFAULT_SOLVER,
     GRID_TOLERANCE,
     ChunkSolver,
@@ -25,7 +25,7 @@ from mbs_models.solver import (
     check_method,
     static_settings,
 )
-from mbs_models.spatial import SpatialSystem, check_spatial
+from mbs_models.exudyn.spatial import SpatialSystem, check_spatial
 from wagon.contact import hertz_compression, hertz_stiffness
 from wagon.layout import LATERAL_KINDS, Layout, layout
 from wagon.model import (
@@ -58,9 +58,9 @@ class ExudynModel(WagonShape):
     params : WagonParameters
     model : {"quarter", "half"}
     solver : SolverSettings
-        ``method`` one of ``rk44`` (default), ``dopri5``, ``genalpha`` (see :mod:`mbs_models.solver`).
+        ``method`` one of ``rk44`` (default), ``dopri5``, ``genalpha`` (see :mod:`mbs_models.exudyn.solver`).
     contact_function : {"symbolic", "python", "linear"}
-        How the Hertz force is evaluated (see :mod:`mbs_models.contact`).
+        How the Hertz force is evaluated (see :mod:`mbs_models.exudyn.contact`).
     """
 
     engine = "exudyn"
@@ -80,7 +80,7 @@ class ExudynModel(WagonShape):
         self.contact_function = contact_function
         self.layout: Layout = layout(params, model)
         track = wagon_track(params, self.layout)
-        # A layout with roll or lateral points (the full wagon) is built in 3D (mbs_models.spatial).
+        # A layout with roll or lateral points (the full wagon) is built in 3D (mbs_models.exudyn.spatial).
         self._system_type: type[PlanarSystem] | type[SpatialSystem] = (
             PlanarSystem if self.layout.is_planar else SpatialSystem
         )
@@ -266,7 +266,7 @@ class ExudynModel(WagonShape):
             self.track.check_reach(t_end_s, speed_m_s)
 
     def _prime_track(self, ps: PlanarSystem | SpatialSystem, t: float) -> None:
-        """The random track's profile segments for a solve from ``t`` (mbs_models.contact.ProfileSegments)."""
+        """The random track's profile segments for a solve from ``t`` (mbs_models.exudyn.contact.ProfileSegments)."""
         ps.prime_track(t)
 
     def simulate(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float, t0: float = 0.0) -> Trajectory:
@@ -277,7 +277,7 @@ class ExudynModel(WagonShape):
         ``h = T / N`` (a whole number of steps whenever the interval is a
         multiple of ``h``, e.g. stroboscopic samples ``t = n T``).
         The accelerations of each sample are Exudyn's own ``M^-1 f`` at its state and time
-        (:class:`mbs_models.solver.ODE2Accelerations`), evaluated beside the integration.
+        (:class:`mbs_models.exudyn.solver.ODE2Accelerations`), evaluated beside the integration.
         """
         speed = check_speed(speed_m_s)
         n = self.n_dof
@@ -391,14 +391,16 @@ def build_model(
     Parameters
     ----------
     model : {"quarter", "half", "full", "wheelset", "bogie"}
-        The lateral kinds (:data:`wagon.layout.LATERAL_KINDS`) are :class:`mbs_models.lateral.ExudynLateralModel`.
+        The lateral kinds (:data:`wagon.layout.LATERAL_KINDS`) are
+        :class:`mbs_models.exudyn.lateral.ExudynLateralModel`.
     kinematics : {"exact"} or None
         A multibody engine has exact rigid-body kinematics; ``"paper"``
         (small-angle) is rejected. ``None`` means the default, ``"exact"``.
     solver : SolverSettings or None
-        ``None``: :data:`mbs_models.solver.DEFAULT_SOLVER` (RK44, ``h <= 1e-4 s``).
+        ``None``: :data:`mbs_models.exudyn.solver.DEFAULT_SOLVER` (RK44, ``h <= 1e-4 s``).
     contact_function : {"symbolic", "python", "linear"} or, for a lateral kind, {"compiled", "python"}; or None
-        ``None``: the kind's default, ``"symbolic"`` (Hertz) or ``"compiled"`` (creep, :mod:`mbs_models.lateral`).
+        ``None``: the kind's default, ``"symbolic"`` (Hertz) or ``"compiled"`` (creep,
+        :mod:`mbs_models.exudyn.lateral`).
     """
     if kinematics not in (None, "exact"):
         raise ValueError(

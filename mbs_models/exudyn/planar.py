@@ -29,7 +29,7 @@ wagon of docs/model.md §5):
   holds, and there is no weight.
 * **Wheel-rail contact**: ``ObjectConnectorCoordinateSpringDamper`` from
   ground to each wheelset coordinate with the Hertz law as a spring-force
-  user function (:mod:`mbs_models.contact`); on a random track the symbolic
+  user function (:mod:`mbs_models.exudyn.contact`); on a random track the symbolic
   law reads its profile segments from variables a pre-step user function sets.
 
 The bodies, suspensions and contacts are those of the model kind's layout
@@ -48,14 +48,14 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from mbs_models.contact import (
+from mbs_models.exudyn.contact import (
     ProfileSegments,
     ProfileWheel,
     WheelContact,
     contact_user_function,
     linear_spring_coefficients,
 )
-from mbs_models.copies import ExudynCopies
+from mbs_models.exudyn.copies import ExudynCopies
 from wagon.layout import PLANAR_COORDINATES, PLANAR_DIRECTIONS, Layout, LayoutBody, Point
 from wagon.parameters import WagonParameters
 from wagon.track import CosineTrack, RandomTrack

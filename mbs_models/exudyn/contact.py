@@ -41,7 +41,7 @@ dx``: 2.8 mm against 0.25 m at 100 km/h and 1e-4 s; checked before integrating):
 segment behind and ahead, so it holds every stage of the step whether Exudyn passes the pre-step function the
 step's start or its end time (RK44 passes the end: measured). ``"python"`` calls
 :func:`wagon.track.profile_irregularity` in a Python spring user function (the checked fallback). The full
-wagon's wheels (:mod:`mbs_models.spatial`) use the same laws on their own rail (left or right) with their
+wagon's wheels (:mod:`mbs_models.exudyn.spatial`) use the same laws on their own rail (left or right) with their
 ``hertz_scale``, on the vertical components of a Cartesian spring-damper. Both, their
 cost and the third candidate (the profile's harmonic sum inside the symbolic function) are measured by
 ``python -m benchmarks.random_track_exudyn`` (docs/model.md §3.3).

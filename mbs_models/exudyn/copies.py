@@ -1,8 +1,8 @@
 """What both Exudyn wagon systems share: ``n_copies`` independent wagons in one system, and their state I/O.
 
-:class:`mbs_models.planar.PlanarSystem` and :class:`mbs_models.spatial.SpatialSystem` build their bodies their own
-way; once built, each holds its ``MainSystem`` (``mbs``), the global ODE2 index of every copy's coordinates
-(``_index``, shape ``(k, n_dof)``) and the sign of each of our coordinates against Exudyn's
+:class:`mbs_models.exudyn.planar.PlanarSystem` and :class:`mbs_models.exudyn.spatial.SpatialSystem` build their
+bodies their own way; once built, each holds its ``MainSystem`` (``mbs``), the global ODE2 index of every copy's
+coordinates (``_index``, shape ``(k, n_dof)``) and the sign of each of our coordinates against Exudyn's
 (``coordinate_signs``). The state I/O below is the one place where our convention meets Exudyn's.
 """
 

@@ -36,22 +36,22 @@ Exudyn vs reference/exact is pure engine error):
   (``MarkerKinematicTreeRigid`` or ``MarkerBodyPosition``), stiffness and damping only along global
   ``y`` (vertical): the force is linear in the vertical offset of the points and acts vertically at the
   displaced points, the exact kinematics of §2.5 with no spurious horizontal force (as in
-  :mod:`mbs_models.planar`).
+  :mod:`mbs_models.exudyn.planar`).
 * **Gravity**: the kinematic tree's own ``gravity`` ``(0, -g, 0)`` on its links' masses; a
   ``LoadForceVector`` ``(0, -m g, 0)`` at a rigid body's centre.
 * **Wheel-rail contact**: an ``ObjectConnectorCartesianSpringDamper`` from a ground point at the wheel's
   reference contact point to the wheel's contact point on the wheelset, zero stiffness, with the Hertz law
   of its rail (left or right) on the vertical components as a spring-force user function
-  (:func:`mbs_models.contact.contact_user_function`, ``vertical=True``): the vertical displacement of the contact
+  (:func:`mbs_models.exudyn.contact.contact_user_function`, ``vertical=True``): the vertical displacement of the contact
   point is ``-(z + y sin(phi))``, the compression of §2.5. On the random track each wheel reads its own rail of
   the stored profile (left or right, :meth:`wagon.random_track.TrackProfile.rail_m`) through the planar
   system's technique: symbolic variables holding the profile segments around the wheel, set by a pre-step
-  function (:class:`mbs_models.contact.ProfileSegments`, docs/model.md §3.3).
+  function (:class:`mbs_models.exudyn.contact.ProfileSegments`, docs/model.md §3.3).
 
 Bodies, suspensions and contacts are those of the layout (:mod:`wagon.layout`), created in its order. Any
 layout whose bodies use ``z``, ``pitch`` and ``roll`` builds here (the half layout too, which the tests use
-to check this system against :class:`mbs_models.planar.PlanarSystem`); the engine builds a layout with roll
-or lateral points here and the planar kinds with :mod:`mbs_models.planar`. Several independent copies of
+to check this system against :class:`mbs_models.exudyn.planar.PlanarSystem`); the engine builds a layout with roll
+or lateral points here and the planar kinds with :mod:`mbs_models.exudyn.planar`. Several independent copies of
 the wagon can live in one system, so one integration carries a state and its perturbations.
 """
 
@@ -63,16 +63,16 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from mbs_models.contact import (
+from mbs_models.exudyn.contact import (
     ProfileSegments,
     ProfileWheel,
     WheelContact,
     contact_user_function,
     linear_spring_coefficients,
 )
-from mbs_models.copies import ExudynCopies
-from mbs_models.planar import LinearContact, reference_heights_m
-from mbs_models.solver import silent_settings
+from mbs_models.exudyn.copies import ExudynCopies
+from mbs_models.exudyn.planar import LinearContact, reference_heights_m
+from mbs_models.exudyn.solver import silent_settings
 from wagon.layout import Layout, LayoutBody, Point
 from wagon.parameters import WagonParameters
 from wagon.track import CosineRail, CosineTrack, RandomTrack
