@@ -60,6 +60,7 @@ ENGINE_LIBRARIES = {"exudyn": "exudyn", "mujoco": "mujoco"}
 ENGINE_MEASUREMENTS = {
     "exudyn": {"benchmarks/exudyn_step_cost.py", "benchmarks/exudyn_tree_marker.py",
                "benchmarks/random_track_exudyn.py"},
+    "mujoco": {"benchmarks/mujoco_step_cost.py"},
 }
 
 

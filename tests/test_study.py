@@ -124,12 +124,14 @@ def test_the_study_is_variants_times_roles_with_no_engine_specific_field():
     c = tiny_config()
     fields = {f.name for f in dataclasses.fields(c)}
     assert not any("exudyn" in f for f in fields), fields
-    assert {r.variant for r in c.variants} == {REF_PAPER, REF_EXACT, EXUDYN}
+    mujoco = Variant("mujoco", "exact")
+    assert {r.variant for r in c.variants} == {REF_PAPER, REF_EXACT, EXUDYN, mujoco}
     # an engine without exact tangent gets the baseline's FD orbit at its own orbit speeds
     plan = plan_study(c)
     fd = {(p.case, p.model, p.speed_kmh) for p in plan.select(variant=REF_EXACT, role="orbit_fd")}
     exu = {(p.case, p.model, p.speed_kmh) for p in plan.select(variant=EXUDYN, role="orbit")}
-    assert fd == exu and fd
+    mj = {(p.case, p.model, p.speed_kmh) for p in plan.select(variant=mujoco, role="orbit")}
+    assert fd == exu | mj and mj and mj <= exu
 
 
 @pytest.mark.parametrize("make", [default_config, quick_config, tiny_config])

@@ -161,6 +161,10 @@ REFERENCE_TRAJECTORY_SOLVER = SolverSettings(method="dop853-numba", rtol=5.0e-9,
 #: (benchmarks, workloads 3c/3d).
 EXUDYN_RELATIVE_COST = 5.0
 
+#: MuJoCo's per-step cost relative to the compiled reference, with its compiled force callback: ~11 us per step of
+#: the quarter wagon and ~17 us of the full one against ~1 us (python -m benchmarks.mujoco_step_cost).
+MUJOCO_RELATIVE_COST = 10.0
+
 #: engine name -> what it offers (see :class:`EngineSpec`). The first entry is the default engine.
 ENGINES: dict[str, EngineSpec] = {
     spec.name: spec
@@ -177,6 +181,11 @@ ENGINES: dict[str, EngineSpec] = {
             models=("quarter", "half", "full", "wheelset", "bogie"), kinematics=("exact",),
             methods=("rk44", "dopri5", "genalpha"),
             relative_cost=EXUDYN_RELATIVE_COST, distributions=("exudyn",),
+        ),
+        EngineSpec(
+            name="mujoco", label="MuJoCo", factory="mbs_models.mujoco:build_model", source_package="mbs_models/mujoco",
+            models=("quarter", "half", "full"), kinematics=("exact",), methods=("rk4",),
+            relative_cost=MUJOCO_RELATIVE_COST, distributions=("mujoco-core",),
         ),
     )
 }
