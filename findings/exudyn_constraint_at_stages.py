@@ -10,10 +10,10 @@ differ from the exact ones by far more than round-off. Giving ``x`` a huge mass 
 vanish at the stages, and the difference falls to round-off. That is the workaround the study uses
 (``mbs_models/exudyn/lateral.py``).
 
-Run: ``python findings/exudyn_constraint_at_stages.py [--held-mass KG]``; prints one JSON line:
+Run: ``python findings/exudyn_constraint_at_stages.py [--held-mass KG]``; prints one JSON line: ``engine``,
 ``exudyn_version``, ``difference`` (max over ``y, phi, y_dot, phi_dot`` of ``|Exudyn - exact|``, SI),
-``round_off`` (the comparison's floor), ``x_after`` (Exudyn's ``x`` at the step's end) and ``reproduces``
-(``difference > 100 round_off``). Only Exudyn and numpy are used.
+``round_off`` (the comparison's floor), ``x_after`` (Exudyn's ``x`` at the step's end), ``finding`` and
+``study_action`` (in words) and ``reproduces`` (``difference > 100 round_off``). Only Exudyn and numpy are used.
 """
 
 from __future__ import annotations
@@ -105,9 +105,17 @@ def main() -> None:
     difference = float(np.max(np.abs(got - exact)))
     # the comparison's floor: a few ulps of the largest state component, times the stages' sums
     round_off = 16.0 * np.finfo(float).eps * float(np.max(np.abs(exact)))
-    print(json.dumps({"exudyn_version": exu.__version__, "held_mass_kg": args.held_mass, "step_s": STEP_S,
-                      "difference": difference, "round_off": round_off, "x_after": x_after,
-                      "reproduces": bool(difference > 100.0 * round_off)}))
+    print(json.dumps({
+        "engine": "Exudyn", "exudyn_version": exu.__version__, "held_mass_kg": args.held_mass, "step_s": STEP_S,
+        "difference": difference, "round_off": round_off, "x_after": x_after,
+        "finding": "The explicit RK44 holds a coordinate constraint (ObjectConnectorCoordinate) only at the end of "
+                   "each step, not at its stages: one step of a planar body with x held, turned against a spring "
+                   "that pulls it along x, differs from the exact constrained step by far more than round-off.",
+        "study_action": "The lateral kinds give x a huge mass on that coordinate alone (mbs_models/exudyn/lateral.py), "
+                        "which makes its acceleration vanish at the stages: the step then matches the exact one to "
+                        "round-off (the --held-mass 1e30 run of this script).",
+        "reproduces": bool(difference > 100.0 * round_off),
+    }))
 
 
 if __name__ == "__main__":

@@ -11,10 +11,11 @@ Both accelerations come from Exudyn's own mass matrix and right-hand side at one
 and rates 0.02 and 0.01 rad/s. One RK44 step of 1e-7 s, whose velocity change over the step is the solver's
 acceleration to O(h), shows which one Exudyn integrates.
 
-Run: ``python findings/exudyn_constraint_coupled_mass.py``; prints one JSON line: ``exudyn_version``,
+Run: ``python findings/exudyn_constraint_coupled_mass.py``; prints one JSON line: ``engine``, ``exudyn_version``,
 ``roll_error`` (``|a_eliminated - a_exact| / |a_exact|`` in roll), ``step_agrees_with`` (``"eliminated"`` or
-``"exact"``: which acceleration the step's velocity change matches) and ``reproduces`` (the roll error above 1e-4
-and the step following the eliminated one). Only Exudyn and numpy are used.
+``"exact"``: which acceleration the step's velocity change matches), ``finding`` and ``study_action`` (in words)
+and ``reproduces`` (the roll error above 1e-4 and the step following the eliminated one). Only Exudyn and numpy
+are used.
 """
 
 from __future__ import annotations
@@ -96,11 +97,19 @@ def main() -> None:
     rate = (np.asarray(stepped.systemData.GetODE2Coordinates_t()) - v0) / STEP_S
     closer = ("eliminated" if abs(rate[ROLL_INDEX] - eliminated[ROLL_INDEX]) < abs(rate[ROLL_INDEX] - exact[ROLL_INDEX])
               else "exact")
-    print(json.dumps({"exudyn_version": exu.__version__, "roll_acceleration_exact": float(exact[ROLL_INDEX]),
-                      "roll_acceleration_eliminated": float(eliminated[ROLL_INDEX]),
-                      "roll_acceleration_stepped": float(rate[ROLL_INDEX]), "roll_error": float(roll_error),
-                      "step_agrees_with": closer,
-                      "reproduces": bool(roll_error > 1.0e-4 and closer == "eliminated")}))
+    print(json.dumps({
+        "engine": "Exudyn", "exudyn_version": exu.__version__, "roll_acceleration_exact": float(exact[ROLL_INDEX]),
+        "roll_acceleration_eliminated": float(eliminated[ROLL_INDEX]),
+        "roll_acceleration_stepped": float(rate[ROLL_INDEX]), "roll_error": float(roll_error),
+        "step_agrees_with": closer,
+        "finding": "The explicit solvers eliminate a coordinate constraint by zeroing the constrained components of "
+                   "the unconstrained acceleration M^-1 f, which is exact only when M does not couple them to the "
+                   "free ones: a rigid body in roll and pitch with its yaw held gets a wrong roll acceleration, "
+                   "and the RK44 step follows it.",
+        "study_action": "The full wagon's bodies in pitch and roll are ObjectKinematicTrees holding exactly their "
+                        "coordinates, so no constraint is involved (mbs_models/exudyn/spatial.py).",
+        "reproduces": bool(roll_error > 1.0e-4 and closer == "eliminated"),
+    }))
 
 
 if __name__ == "__main__":

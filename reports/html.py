@@ -68,6 +68,7 @@ from comparison.study.metrics import (
 )
 from comparison.study.plan import PlannedTask, StudyPlan, load, signals_of
 from reports.figures import Panel, Series, figure_png, panel_figure, write_panels_csv
+from reports.html_findings import findings_body, run_findings
 from reports.html_full import full_body
 from reports.html_hunting import hunting_body
 from reports.html_regime import regime_maps_body
@@ -100,6 +101,7 @@ SECTIONS = (
     ("full", "Full 3D wagon"),
     ("ride", "Ride and running safety"),
     ("hunting", "Hunting and critical speed"),
+    ("engine-findings", "Findings about the engines"),
     ("metrics", "All engine-vs-reference metrics"),
     ("failures", "Failed or unconverged tasks"),
     ("data", "Data files"),
@@ -269,6 +271,8 @@ def render_report(
 def _render(
     plan: StudyPlan, store: ResultStore, out: Path, study_wall_s: float | None, figs: Figures
 ) -> ReportFiles:
+    # first, before any figure is drawn: one finding script times Exudyn, so nothing of the report runs beside it
+    findings = run_findings()
     metrics = compute_metrics(plan, store)
     write_metrics_csv(out / METRICS_CSV, metrics)
     parts = [
@@ -286,6 +290,7 @@ def _render(
         _section("full", full_body(plan, store, metrics, figs.add, num, td, table)),
         _section("ride", ride_body(plan, store, metrics, figs.add, num, td, table)),
         _section("hunting", hunting_body(plan, store, metrics, figs.add, num, td, table)),
+        _section("engine-findings", findings_body(findings, td, table, fmt)),
         _metrics_section(metrics, plan.config.tested, _fd_steps_body(plan, store)),
         _failures_section(plan, store),
         _data_section(figs.csv_files),  # last: every figure section has added its files
@@ -298,7 +303,8 @@ def _render(
         f"<h1>wagon-study: {esc(_engines_text(plan.config.tested))} vs reference ODE on the freight wagon of "
         "Yang, Wang &amp; Zhao (2022)</h1>"
         f'<p class="note">Study configuration <b>{esc(plan.config.name)}</b>. Every number and figure below comes '
-        f"from a stored task result; numbers are rounded to {SIG_DIGITS} significant digits (exact values in each "
+        "from a stored task result (the findings about the engines' from their scripts, run with this report); "
+        f"numbers are rounded to {SIG_DIGITS} significant digits (exact values in each "
         f"cell's <code>data-value</code> and in the CSV files). Displacements in mm and pitch in mrad relative to "
         f"static equilibrium; speeds in km/h; exponents in 1/s.</p>"
         + parts[0]

@@ -205,3 +205,19 @@ def test_the_regime_map_is_a_coloured_map_with_its_cells_as_data(report: Path):
 
     rows = list(csv.DictReader((report / "data" / "regime_map_depth.csv").open(encoding="utf-8")))
     assert rows and {"speed_kmh", "regime", "settled", "mle_per_s"} <= set(rows[0])
+
+
+def test_the_findings_section_has_one_answered_row_per_finding_script(report: Path):
+    """Each script in findings/ ran when the report was rendered (reports/html_findings.py) and answered."""
+    from reports.html_findings import finding_scripts
+
+    html = (report / "index.html").read_text(encoding="utf-8")
+    section = html[html.index('<section id="engine-findings">'):]
+    section = section[: section.index("</section>")]
+    body = re.search(r'<table id="findings-table">.*?<tbody>(.*?)</tbody>', section, re.S).group(1)
+    rows = re.findall(r"<tr>(.*?)</tr>", body, re.S)
+    scripts = finding_scripts()
+    assert len(rows) == len(scripts) > 0
+    for row, script in zip(rows, scripts, strict=True):
+        assert f"<code>findings/{script.name}</code>" in row
+        assert 'data-finding="failed"' not in row, row  # every real script answered
