@@ -14,8 +14,9 @@ import pytest
 
 import reference_ode
 from comparison.pipeline.registry import engine_spec
-from mbs_models.mujoco import build_model
+from mbs_models.mujoco import MujocoModel, build_model
 from mbs_models.mujoco import forces as mjf
+from mbs_models.mujoco.engine import DEFAULT_SOLVER
 from wagon.contact import hertz_force
 from wagon.model import SolverSettings
 from wagon.parameters import load_preset
@@ -197,5 +198,6 @@ def test_refusals_name_the_field():
         build_model(p, "quarter", solver=SolverSettings(method="rk44"))
     with pytest.raises(ValueError, match="callback: expected one of compiled, python"):
         build_model(p, "quarter", callback="c")
+    # the vertical kinds' class refuses a lateral layout by name (build_model gives those to MujocoLateralModel)
     with pytest.raises(ValueError, match="model: mujoco supports bodies in"):
-        build_model(load_preset("cooperrider"), "bogie")
+        MujocoModel(load_preset("cooperrider"), "bogie", DEFAULT_SOLVER)

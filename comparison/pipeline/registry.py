@@ -184,7 +184,7 @@ ENGINES: dict[str, EngineSpec] = {
         ),
         EngineSpec(
             name="mujoco", label="MuJoCo", factory="mbs_models.mujoco:build_model", source_package="mbs_models/mujoco",
-            models=("quarter", "half", "full"), kinematics=("exact",), methods=("rk4",),
+            models=("quarter", "half", "full", "wheelset", "bogie"), kinematics=("exact",), methods=("rk4",),
             relative_cost=MUJOCO_RELATIVE_COST, distributions=("mujoco-core",),
         ),
     )

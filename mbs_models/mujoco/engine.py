@@ -1,4 +1,5 @@
-"""``MujocoModel``: the quarter, half and full wagon on MuJoCo behind the :class:`wagon.model.Model` protocol.
+"""``MujocoModel``: the quarter, half and full wagon on MuJoCo behind the :class:`wagon.model.Model` protocol; the
+lateral kinds are :mod:`mbs_models.mujoco.lateral`'s, which :func:`build_model` dispatches to.
 
 MuJoCo's formulation is independent of the other engines': minimal (joint) coordinates, the composite-rigid-body
 mass matrix, recursive Newton-Euler bias forces, its own forward kinematics and Jacobians
@@ -15,6 +16,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -22,7 +24,7 @@ import numpy as np
 from mbs_models.mujoco.forces import CALLBACKS, contact_forces, install, set_speed
 from mbs_models.mujoco.scene import COORDINATES, Scene, build_scene
 from wagon.contact import hertz_compression
-from wagon.layout import Layout, layout
+from wagon.layout import LATERAL_KINDS, Layout, layout
 from wagon.model import (
     NO_WEIGHT_SCALE_N,
     FlowResult,
@@ -40,6 +42,9 @@ from wagon.model import (
 )
 from wagon.parameters import WagonParameters
 from wagon.track import CosineTrack, RandomTrack, require_period, wagon_track
+
+if TYPE_CHECKING:
+    from mbs_models.mujoco.lateral import MujocoLateralModel
 
 #: MuJoCo's integrators the engine offers: the explicit RK4 (``mjINT_RK4``) only, the tableau of the others.
 METHODS: tuple[str, ...] = ("rk4",)
@@ -68,6 +73,21 @@ def check_method(solver: SolverSettings) -> SolverSettings:
     if solver.method not in METHODS:
         raise ValueError(f"solver.method: the MuJoCo engine supports {', '.join(METHODS)}, got {solver.method!r}")
     return solver
+
+
+def advance(m: mujoco.MjModel, d: mujoco.MjData, t0: float, h: float, k_from: int, k_to: int) -> None:
+    """RK4 steps ``k_from -> k_to`` of the grid ``t0 + k h``.
+
+    ``d.time`` is put back on the grid at every multiple of :data:`STEPS_PER_CALL` steps from ``t0``, and only
+    there, so that where the samples split the run does not change the time any step sees.
+    """
+    k = k_from
+    while k < k_to:
+        n = min((k // STEPS_PER_CALL + 1) * STEPS_PER_CALL, k_to) - k
+        mujoco.mj_step(m, d, nstep=n)
+        k += n
+        if k % STEPS_PER_CALL == 0:
+            d.time = t0 + k * h
 
 
 class MujocoModel(WagonShape):
@@ -134,21 +154,6 @@ class MujocoModel(WagonShape):
     def _check_reach(self, t_end_s: float, speed_m_s: float) -> None:
         if isinstance(self.track, RandomTrack):
             self.track.check_reach(t_end_s, speed_m_s)
-
-    @staticmethod
-    def _advance(m: mujoco.MjModel, d: mujoco.MjData, t0: float, h: float, k_from: int, k_to: int) -> None:
-        """RK4 steps ``k_from -> k_to`` of the grid ``t0 + k h``.
-
-        ``d.time`` is put back on the grid at every multiple of :data:`STEPS_PER_CALL` steps from ``t0``, and only
-        there, so that where the samples split the run does not change the time any step sees.
-        """
-        k = k_from
-        while k < k_to:
-            n = min((k // STEPS_PER_CALL + 1) * STEPS_PER_CALL, k_to) - k
-            mujoco.mj_step(m, d, nstep=n)
-            k += n
-            if k % STEPS_PER_CALL == 0:
-                d.time = t0 + k * h
 
     # -- statics and linearisation ------------------------------------------------------
     def _forces(self, m: mujoco.MjModel, d: mujoco.MjData, q: np.ndarray) -> np.ndarray:
@@ -288,7 +293,7 @@ class MujocoModel(WagonShape):
         if status.ok:
             for j, t in enumerate(t_eval):
                 k_to = max(k, math.floor((t - t0) / h + GRID_TOLERANCE))
-                self._advance(m, d, float(t0), h, k, k_to)
+                advance(m, d, float(t0), h, k, k_to)
                 k = k_to
                 y = self._state(d)
                 status, message = check_finite_state(y)
@@ -328,7 +333,7 @@ class MujocoModel(WagonShape):
         out = np.empty_like(y0s)
         for i, y0 in enumerate(y0s):
             self._set_state(d, y0, float(t0))
-            self._advance(m, d, float(t0), h, 0, steps)
+            advance(m, d, float(t0), h, 0, steps)
             if rest > GRID_TOLERANCE * h:
                 _, d_end = self._partial(m, d, rest)
                 out[i] = self._state(d_end)
@@ -345,11 +350,14 @@ def build_model(
     kinematics: str | None = "exact",
     solver: SolverSettings | None = None,
     callback: str | None = None,
-) -> MujocoModel:
-    """Build the MuJoCo quarter, half or full wagon (the registry's ``mujoco`` factory).
+) -> MujocoModel | MujocoLateralModel:
+    """Build the MuJoCo quarter, half or full wagon, or a lateral kind (the registry's ``mujoco`` factory).
 
     Parameters
     ----------
+    model : {"quarter", "half", "full", "wheelset", "bogie"}
+        The lateral kinds (:data:`wagon.layout.LATERAL_KINDS`) are
+        :class:`mbs_models.mujoco.lateral.MujocoLateralModel`.
     kinematics : {"exact"} or None
         A multibody engine has exact rigid-body kinematics; ``"paper"`` (small-angle) is refused.
     solver : SolverSettings or None
@@ -362,5 +370,10 @@ def build_model(
             f'kinematics: the MuJoCo engine has exact rigid-body kinematics only ("exact"); got {kinematics!r}. '
             "Use the reference engine for the paper's small-angle equations."
         )
+    if model in LATERAL_KINDS:
+        # imported here: the lateral module builds on this one's stepping (advance, the grid tolerance)
+        from mbs_models.mujoco.lateral import build_lateral_model
+
+        return build_lateral_model(params, model, solver, callback)
     return MujocoModel(params, model, solver if solver is not None else DEFAULT_SOLVER,
                        callback if callback is not None else "compiled")
