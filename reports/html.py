@@ -324,9 +324,15 @@ def _section(sid: str, body: str) -> str:
     return f'<section id="{sid}"><h2>{esc(title)}</h2>{body}</section>'
 
 
+def listing(words: list[str] | tuple[str, ...]) -> str:
+    """Words as an English list: "a", "a and b", "a, b and c"."""
+    words = list(words)
+    return ", ".join(words[:-1]) + " and " + words[-1] if len(words) > 1 else "".join(words)
+
+
 def _engines_text(tested: tuple[Variant, ...]) -> str:
-    """The engines under test by their registry labels ("Exudyn", "Exudyn and MuJoCo")."""
-    return " and ".join(engine_spec(v.engine).label for v in tested) or "no engine"
+    """The engines under test by their registry labels ("Exudyn", "Exudyn and MuJoCo", "A, B and C")."""
+    return listing([engine_spec(v.engine).label for v in tested]) or "no engine"
 
 
 #: Comparison kinds in the order the summary lists them.
@@ -1057,7 +1063,7 @@ def _nonlinear_one(plan: StudyPlan, store: ResultStore, figs: Figures, case: str
     body = f"<h4>{esc(model)} model</h4>" + figs.add(
         f"nonlinear-{case}-{model}", panels,
         f"{case} ({model}): brute-force diagrams, contact loss, Poincaré spread, orbit stability and MLE, "
-        f"{' and '.join(v.label for v in variants)}.")
+        f"{listing([v.label for v in variants])}.")
     rows, chaotic, periodic_loss, brackets = [], [], [], {}
     for v in variants:
         series = [(p.speed_kmh, (orbit_of(store, p) or None)) for p in plan.select(case=case, model=model, variant=v,

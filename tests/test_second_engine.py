@@ -48,9 +48,10 @@ def test_the_study_plans_the_second_engine_from_its_registry_entry_alone(monkeyp
 
     monkeypatch.setitem(registry.ENGINES, NAME, standin_engine.SPEC)
     config = tiny_config()
-    assert [v.engine for v in config.tested] == ["exudyn", NAME]
-    assert [c.name for c in config.comparisons] == ["engine:exudyn", f"engine:{NAME}", "modelling",
-                                                    f"cross:exudyn:{NAME}"]
+    assert [v.engine for v in config.tested] == ["exudyn", "mujoco", NAME]
+    assert [c.name for c in config.comparisons] == [
+        "engine:exudyn", "engine:mujoco", f"engine:{NAME}", "modelling", "cross:exudyn:mujoco", f"cross:exudyn:{NAME}",
+        f"cross:mujoco:{NAME}"]
     plan = plan_study(config)
     ours = {p.role for p in plan.items if p.variant.engine == NAME}
     assert {"static", "bf_short", "signals", "orbit", "lyap_benettin"} <= ours
@@ -96,4 +97,4 @@ def test_the_report_shows_the_second_engine_in_every_engine_section(two_engines)
     # the tiny study runs its engines under test on the paper case only (TINY_SIZING.tested_cases)
     assert f"{label} does not run this case (cost)" in html
     assert f"{label}: " in html  # the summary's headline per engine
-    assert "Exudyn and scipy DOP853 (stand-in) vs reference ODE" in html
+    assert "Exudyn, MuJoCo and scipy DOP853 (stand-in) vs reference ODE" in html

@@ -2,7 +2,7 @@
 
 The study's headline claim is that the engine error is at the level of the integrators: every
 engine-vs-reference metric passes. Here a tiny study (the test suite's sizing,
-:data:`comparison.study.config.TINY_SIZING`, on the paper's preset and the quarter model, both
+:data:`comparison.study.config.TINY_SIZING`, on the paper's preset and the quarter model, every
 engines, every role) runs into a temporary store and the claim is asserted; then stored results are
 edited or removed to check that each metric reads the result it claims to (a perturbed result fails
 its metric and no other; a missing or failed task makes its metrics MISSING), and that the paper's
@@ -38,6 +38,7 @@ from comparison.study.config import (
     Case,
     Variant,
     build_config,
+    tested_variants,
 )
 from comparison.study.metrics import (
     FAIL,
@@ -54,11 +55,11 @@ from reports.cli_report import STORE_DIR, compare_config
 from wagon.model import dof_names
 from wagon.parameters import load_preset
 
-#: A real study of both engines and wagon-study compare, end to end.
+#: A real study of every engine and wagon-study compare, end to end.
 pytestmark = pytest.mark.integration
 
 CASE, MODEL = "paper", "quarter"
-#: The speed both engines run [km/h] (the tiny sizing's grid of the engine under test).
+#: The speed every engine runs [km/h] (the tiny sizing's grid of the engine under test).
 SPEED = 100.0
 #: The tiny sizing with one speed below 75 km/h on the baseline grid (the paper's "period-1 up to 75 km/h"
 #: claim needs one), no settled columns or settling runs (no metric reads them), the engine on this case.
@@ -73,6 +74,27 @@ ENGINE_ANALYSES = ("static", "modes", "time_history", "poincare", "regime", "orb
 EXUDYN = Variant("exudyn", "exact")
 #: Its engine-error comparison.
 ENG = "engine:exudyn"
+#: Every engine under test (the registry's): a stored result of one reaches its engine group and its cross pairs.
+TESTED = tuple(v.engine for v in tested_variants())
+
+
+def _reached(variant: Variant, groups: set[tuple[str, str, str]]) -> set[tuple[str, str, str]]:
+    """The metric groups a change of ``variant``'s stored result reaches, given its ``ENG`` groups.
+
+    A tested engine's result is read by its engine-error group and by every cross comparison with another engine
+    under test (``cross:<a>:<b>``, the vote's pairs); the baseline's by every engine's group.
+    """
+    out: set[tuple[str, str, str]] = set()
+    for comparison, analysis, detail in groups:
+        if comparison != ENG:
+            out.add((comparison, analysis, detail))
+        elif variant == REF_EXACT:
+            out |= {(f"engine:{e}", analysis, detail) for e in TESTED}
+        else:
+            out.add((comparison, analysis, detail))
+            out |= {(f"cross:{a}:{b}", analysis, detail) for i, a in enumerate(TESTED) for b in TESTED[i + 1:]
+                    if variant.engine in (a, b)}
+    return out
 
 
 @dataclass(frozen=True)
@@ -222,6 +244,7 @@ def test_a_perturbed_stored_result_fails_the_metric_that_reads_it(study, baselin
     store = _copy(study, tmp_path)
     _edit(store, _planned(study.plan, variant, role), cls, change)
     after = compute_metrics(study.plan, store)
+    fails = _reached(variant, fails)
     assert _changed_groups(baseline, after) == fails, _table(after)
     for g in fails:
         rows = _rows(after, g)
@@ -260,8 +283,9 @@ def test_a_missing_task_makes_its_metrics_missing(study, baseline, tmp_path, var
     remove(store, _planned(study.plan, variant, role))
     after = compute_metrics(study.plan, store)
     changed = _changed_groups(baseline, after)
+    missing = _reached(variant, missing)
     # bifurcation_speeds reads the orbits too; its missing-orbit verdict is the test below
-    assert changed - {(ENG, "bifurcation_speeds", "")} == missing, _table(after)
+    assert {g for g in changed if g[1] != "bifurcation_speeds"} == missing, _table(after)
     for g in missing:
         rows = _rows(after, g)
         assert rows and all(m.verdict == MISSING and math.isnan(m.value) for m in rows), _table(rows)
@@ -404,5 +428,6 @@ def test_compare_writes_the_metrics_of_its_store_and_exits_by_the_engine_verdict
     assert re.search(r"\b0 computed\b", printed), printed
     assert re.search(r"engine:exudyn\s+static\s+FAIL\s+1/2", printed), printed
     failed = [r for r in _csv_rows(out / "metrics.csv") if r["verdict"] == FAIL]
-    assert [(r["comparison"], r["analysis"], r["name"]) for r in failed] == [
-        (ENG, "static", "max |dq| / |q| (static displacements)")]
+    assert {(r["comparison"], r["analysis"], r["name"]) for r in failed} == {
+        (comparison, "static", "max |dq| / |q| (static displacements)")
+        for comparison, _, _ in _reached(EXUDYN, {(ENG, "static", "")})}

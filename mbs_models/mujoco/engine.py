@@ -7,8 +7,8 @@ mass matrix, recursive Newton-Euler bias forces, its own forward kinematics and 
 integrates with its explicit RK4 (the classical tableau, as the reference's RK4 and Exudyn's RK44) at the fixed
 step ``h = T / N`` of the forcing period.
 
-Every call builds its own ``MjModel`` and ``MjData`` (tens of microseconds), so no MuJoCo state survives between
-calls (protocol rule 4) and MuJoCo's objects never leave this package.
+Every call builds its own ``MjModel`` and ``MjData`` (about 1.3 ms and 0.5 ms, against the 1e4 steps or more of a
+call), so no MuJoCo state survives between calls (protocol rule 4) and MuJoCo's objects never leave this package.
 """
 
 from __future__ import annotations
