@@ -134,8 +134,8 @@ class LateralReferenceModel(WagonShape):
 
     def linear_modes_at(self, speed_m_s: float) -> LinearModes:
         """The modes of the centred motion at ``speed_m_s`` (eigenpairs of the exact Jacobian there)."""
-        vals, vecs = np.linalg.eig(self.vector_field_jacobian(self.equilibrium(speed_m_s), speed_m_s))
-        return LinearModes.from_state_eigen(vals, vecs, self.n_dof)
+        return LinearModes.of_state_matrix(self.vector_field_jacobian(self.equilibrium(speed_m_s), speed_m_s),
+                                           self.n_dof)
 
     # -- integration -----------------------------------------------------------------------
     @property

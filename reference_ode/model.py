@@ -360,8 +360,7 @@ class ReferenceModel(WagonShape):
 
     def linear_modes(self) -> LinearModes:
         """Modes of the first-order system matrix about static equilibrium (contacts closed)."""
-        vals, vecs = np.linalg.eig(self.system_matrix())
-        return LinearModes.from_state_eigen(vals, vecs, self.n_dof)
+        return LinearModes.of_state_matrix(self.system_matrix(), self.n_dof)
 
     # -- integration -------------------------------------------------------------------
     def _state(self, y: np.ndarray) -> np.ndarray:

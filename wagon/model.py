@@ -265,6 +265,13 @@ class LinearModes:
     shapes: np.ndarray
 
     @classmethod
+    def of_state_matrix(cls, a: np.ndarray, n_dof: int) -> LinearModes:
+        """The modes of the first-order system ``y' = A y``, ``A`` of shape ``(2 n_dof, 2 n_dof)`` (its eigenpairs
+        by LAPACK's ``geev``, then :meth:`from_state_eigen`): every engine's linearisation ends here."""
+        eigenvalues, eigenvectors = np.linalg.eig(np.asarray(a, dtype=float))
+        return cls.from_state_eigen(eigenvalues, eigenvectors, n_dof)
+
+    @classmethod
     def from_state_eigen(cls, eigenvalues: np.ndarray, eigenvectors: np.ndarray, n_dof: int) -> LinearModes:
         """Build from the ``2 n_dof`` eigenpairs of the first-order system matrix.
 

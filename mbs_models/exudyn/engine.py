@@ -247,9 +247,7 @@ class ExudynModel(WagonShape):
         M, K, D = self.linear_matrices()
         n = self.n_dof
         Minv = np.linalg.inv(M)
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ D]])
-        lam, vec = np.linalg.eig(A)
-        return LinearModes.from_state_eigen(lam, vec, n)
+        return LinearModes.of_state_matrix(np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ D]]), n)
 
     # -- time integration ----------------------------------------------------------------
     def _grid(self, speed_m_s: float) -> StepGrid:

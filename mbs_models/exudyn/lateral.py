@@ -532,8 +532,8 @@ class ExudynLateralModel(WagonShape):
 
     def linear_modes_at(self, speed_m_s: float) -> LinearModes:
         """The modes of the centred motion at ``speed_m_s``: eigenpairs of :meth:`vector_field_jacobian_fd` there."""
-        vals, vecs = np.linalg.eig(self.vector_field_jacobian_fd(self.equilibrium(speed_m_s), speed_m_s))
-        return LinearModes.from_state_eigen(vals, vecs, self.n_dof)
+        return LinearModes.of_state_matrix(self.vector_field_jacobian_fd(self.equilibrium(speed_m_s), speed_m_s),
+                                           self.n_dof)
 
     # -- integration -----------------------------------------------------------------------
     def _times(self, t_eval: np.ndarray, t0: float) -> np.ndarray:

@@ -246,8 +246,7 @@ class MujocoModel(WagonShape):
 
     def linear_modes(self) -> LinearModes:
         """Damped modes about static equilibrium: eigenvalues of :meth:`state_jacobian`."""
-        lam, vec = np.linalg.eig(self.state_jacobian())
-        return LinearModes.from_state_eigen(lam, vec, self.n_dof)
+        return LinearModes.of_state_matrix(self.state_jacobian(), self.n_dof)
 
     # -- time integration ----------------------------------------------------------------
     def _record(self, m: mujoco.MjModel, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
