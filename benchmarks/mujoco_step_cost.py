@@ -11,7 +11,10 @@ every figure sees the same machine state (quote ratios, not absolute times):
 - **exudyn**: Exudyn's wagon (RK44, symbolic Hertz law) over the same steps.
 
 Each figure is the best wall time of ``repeats`` runs of ``flow`` over :data:`STEPS` steps (the Python callback over
-:data:`PYTHON_STEPS`), divided by the steps. Plain text; nothing is written to disk.
+a tenth of them), divided by the steps. Then the orbit target: the half model's period-1 orbit at 100 km/h with the
+central-difference monodromy (what the study runs for an engine without an exact tangent), seed included, on MuJoCo
+beside the reference's same computation in the same run (:data:`ORBIT_TARGET_S`). Plain text; nothing is written to
+disk.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import time
 import mujoco
 import numpy as np
 
+from comparison.dynamics import orbits
 from comparison.pipeline.registry import build_model
 from mbs_models.mujoco.engine import MujocoModel
 from wagon.model import Model
@@ -31,7 +35,6 @@ from wagon.units import kmh_to_m_s
 SPEED_M_S = kmh_to_m_s(100.0)
 #: Steps of each timed run: one forcing period at 100 km/h is ~3456 steps of 1e-4 s.
 STEPS = 20_000
-PYTHON_STEPS = 2_000
 KINDS = ("quarter", "half", "full")
 
 
@@ -64,10 +67,44 @@ def _floor_us(model: MujocoModel, steps: int, repeats: int) -> float:
     return 1e6 * _best_s(lambda: mujoco.mj_step(m, d, nstep=steps), repeats) / steps
 
 
+#: The orbit target: a MuJoCo half-model orbit with central-difference Floquet multipliers at 100 km/h [s].
+ORBIT_TARGET_S = 30.0
+ORBIT_SPEED_M_S = kmh_to_m_s(100.0)
+#: Forcing periods from static equilibrium that make the shooting's first guess (the CLI's default).
+SEED_PERIODS = 20
+
+
+def _orbit_s(engine: str) -> tuple[float, bool, float]:
+    """Wall time [s] of the seed and the central-difference shooting of the half model at 100 km/h on ``engine``,
+    whether it converged, and its largest multiplier's modulus."""
+    m = build_model(engine, load_preset("paper"), "half")
+    m.static_equilibrium()
+    start = time.perf_counter()
+    guess, status, message = orbits.seed_from_static(m, ORBIT_SPEED_M_S, SEED_PERIODS)
+    if not status.ok:
+        raise RuntimeError(f"{engine}: the seed transient failed: {message}")
+    orbit = orbits.shoot_orbit(m, ORBIT_SPEED_M_S, guess, monodromy="fd-central")
+    wall = time.perf_counter() - start
+    return wall, bool(orbit.converged), float(np.abs(orbit.multipliers[0]))
+
+
+def orbit_rows() -> None:
+    """The orbit target beside the reference's same computation (the baseline of the same run)."""
+    print(f"half-model orbit at 100 km/h, central-difference monodromy, seed {SEED_PERIODS} periods included:")
+    walls = {}
+    for engine in ("reference", "mujoco"):
+        wall, converged, mu = _orbit_s(engine)
+        walls[engine] = wall
+        print(f"  {engine:9} {wall:7.2f} s  {'converged' if converged else 'NOT converged'}  |mu|max {mu:.6f}")
+    met = "met" if walls["mujoco"] <= ORBIT_TARGET_S else "NOT met"
+    print(f"  mujoco / reference {walls['mujoco'] / walls['reference']:.1f}; target <= {ORBIT_TARGET_S:g} s: {met}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--steps", type=int, default=STEPS)
+    parser.add_argument("--no-orbit", action="store_true", help="leave out the orbit target")
     args = parser.parse_args(argv)
     p = load_preset("paper")
     print(f"MuJoCo {mujoco.__version__}: cost per RK4 step [us] at 100 km/h, best of {args.repeats}")
@@ -83,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
                            args.repeats)
         print(f"{kind:8} {floor:8.2f} {ours:9.2f} {slow:9.1f} {exu:9.1f}   {ours / floor:14.2f} {slow / ours:16.1f}"
               f" {exu / ours:16.1f}")
+    if not args.no_orbit:
+        orbit_rows()
     return 0
 
 

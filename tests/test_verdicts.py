@@ -38,8 +38,8 @@ from comparison.study.config import (
     Case,
     Variant,
     build_config,
-    tested_variants,
 )
+from comparison.study.config import tested_variants as engines_under_test  # not test_*: pytest would collect it
 from comparison.study.metrics import (
     FAIL,
     MISSING,
@@ -75,7 +75,7 @@ EXUDYN = Variant("exudyn", "exact")
 #: Its engine-error comparison.
 ENG = "engine:exudyn"
 #: Every engine under test (the registry's): a stored result of one reaches its engine group and its cross pairs.
-TESTED = tuple(v.engine for v in tested_variants())
+TESTED = tuple(v.engine for v in engines_under_test())
 
 
 def _reached(variant: Variant, groups: set[tuple[str, str, str]]) -> set[tuple[str, str, str]]:
