@@ -318,8 +318,9 @@ def test_ramp(exudyn, reference):
 
 def test_statics_and_linear_modes(exudyn, reference, params):
     """The centred state with each wheel's load ``N0`` and a zero residual; no modes without a speed; at a speed,
-    the finite-difference Jacobian (``JACOBIAN_STEP``) is the reference's exact one to 1e-8 (measured 4e-10
-    wheelset, 3e-9 bogie, at the equilibrium and at a generic state) and so are the eigenvalues (3e-10, 4e-9)."""
+    the finite-difference Jacobian (``wagon.model.LATERAL_JACOBIAN_STEP``) is the reference's exact one to 1e-8
+    (measured 4e-10 wheelset, 3e-9 bogie, at the equilibrium and at a generic state) and so are the eigenvalues
+    (3e-10, 4e-9)."""
     eq = exudyn.static_equilibrium()
     assert eq.status is Status.SUCCESS and eq.residual == 0.0
     np.testing.assert_array_equal(eq.q, 0.0)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
 
@@ -626,6 +627,44 @@ def flow_inputs(y0s: np.ndarray, duration: float, n_dof: int) -> np.ndarray:
     if not (duration >= 0.0 and np.isfinite(duration)):
         raise ValueError(f"duration: expected a finite time >= 0 [s], got {duration!r}")
     return y0s
+
+
+def simulation_times(t_eval: np.ndarray, t0: float) -> np.ndarray:
+    """``t_eval`` as a float array of sorted, finite times >= ``t0`` [s]; ``ValueError`` naming ``t_eval``
+    otherwise: the input check of every engine's ``simulate`` (protocol rules 4 and 7)."""
+    t_eval = np.asarray(t_eval, dtype=float)
+    if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
+        raise ValueError("t_eval: expected a non-empty 1D array of finite times [s]")
+    if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0:
+        raise ValueError(f"t_eval: expected sorted times >= t0 = {t0}, got t_eval[0] = {t_eval[0]}")
+    return t_eval
+
+
+#: Step [m, rad, m/s, rad/s] of a multibody engine's central-difference Jacobian of a lateral kind's vector field
+#: (:func:`richardson_jacobian`). The creep saturation's term ``F_lin |F_lin| / (3 mu N0)`` (docs/model.md §7.3) is
+#: C1 but not C2 at zero creepage: it leaves one central difference ``D(h)`` an error ``f22 h / (3 mu N0)``
+#: relative (2e-5 at this ``h``, cooperrider), linear in ``h``, which the combination cancels; what stays is the
+#: law's ``beta^2`` term (1e-10) and the round-off of a point's position, a difference of O(1 m) global
+#: coordinates, ``eps / h`` (2e-9). Measured against the reference's exact Jacobian: tests/test_lateral_exudyn.py,
+#: tests/test_mujoco_lateral.py.
+LATERAL_JACOBIAN_STEP = 1.0e-7
+
+
+def richardson_jacobian(rates: Callable[[np.ndarray], np.ndarray], y: np.ndarray, step: float) -> np.ndarray:
+    """``d rates / d y`` at ``y`` (shape (n,)) by central differences at ``step`` and ``step / 2``, combined as
+    ``2 D(h/2) - D(h)`` (Richardson: the error linear in ``h`` of a C1, not C2, law cancels), shape (n, n).
+
+    ``rates`` maps states of shape (k, n) to their rates (k, n); it is called once, with all ``4 n`` perturbed
+    states, so that an engine can evaluate them together.
+    """
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    steps = (step, 0.5 * step)
+    rows = np.concatenate([np.vstack([y + h * np.eye(n), y - h * np.eye(n)]) for h in steps])
+    out = np.asarray(rates(rows), dtype=float)
+    diffs = [(out[2 * n * i: 2 * n * i + n] - out[2 * n * i + n: 2 * n * (i + 1)]).T / (2.0 * h)
+             for i, h in enumerate(steps)]
+    return 2.0 * diffs[1] - diffs[0]
 
 
 def check_finite_state(y: np.ndarray) -> tuple[Status, str]:

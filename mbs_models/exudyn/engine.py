@@ -41,6 +41,7 @@ from wagon.model import (
     check_speed,
     check_static_equilibrium,
     dof_names,
+    simulation_times,
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
@@ -282,11 +283,7 @@ class ExudynModel(WagonShape):
         y0 = np.asarray(y0, dtype=float)
         if y0.shape != (2 * n,):
             raise ValueError(f"y0: expected shape ({2 * n},), got {y0.shape}")
-        t_eval = np.asarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
-            raise ValueError("t_eval: expected a non-empty 1D array of finite times [s]")
-        if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0:
-            raise ValueError(f"t_eval: expected sorted times >= t0 = {t0}, got t_eval[0] = {t_eval[0]}")
+        t_eval = simulation_times(t_eval, t0)
         self._check_reach(float(t_eval[-1]), speed)
         ps = self._system(1, speed, flat_track=False)
         chunk = ChunkSolver(self.solver, self._grid(speed))

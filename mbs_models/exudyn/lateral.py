@@ -74,6 +74,7 @@ from wagon.creep import flange_force, wheelset_creep
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
     BLOWUP_BOUND,
+    LATERAL_JACOBIAN_STEP,
     MIN_SPEED_KMH,
     NO_WEIGHT_SCALE_N,
     FlowResult,
@@ -86,6 +87,8 @@ from wagon.model import (
     check_finite_state,
     check_lateral_speed,
     kmh_to_m_s,
+    richardson_jacobian,
+    simulation_times,
     speedless_modes_error,
 )
 from wagon.parameters import WagonParameters
@@ -103,15 +106,6 @@ CONTACT_FUNCTIONS = ("compiled", "python")
 #: nothing against the 1e-16 m round-off of a lever of 1 m; the body's own mass is lost in the sum, which the held
 #: coordinate never reads.
 HELD_LONGITUDINAL_INERTIA_KG = 1.0e30
-
-#: Step [m, rad, m/s, rad/s] of the central differences of :meth:`ExudynLateralModel.vector_field_jacobian_fd`,
-#: taken at ``h`` and ``h / 2`` and combined as ``2 D(h/2) - D(h)``. The creep saturation's term
-#: ``F_lin |F_lin| / (3 mu N0)`` (docs/model.md §7.3) is C1 but not C2 at zero creepage: it leaves ``D(h)`` an
-#: error ``f22 h / (3 mu N0)`` relative (2e-5 at this ``h``, cooperrider), linear in ``h``, which the combination
-#: cancels; what stays is the law's ``beta^2`` term (1e-10) and the round-off of a point's position, a
-#: difference of O(1 m) global coordinates, ``eps / h`` (2e-9). Measured against the reference's exact Jacobian:
-#: ``tests/test_lateral_exudyn.py``.
-JACOBIAN_STEP = 1.0e-7
 
 #: Exudyn's coordinate index in a ``NodeRigidBody2D`` of each layout coordinate the lateral kinds have.
 _NODE_COORDINATE = {"y": 1, "yaw": 2}
@@ -489,16 +483,11 @@ class ExudynLateralModel(WagonShape):
 
     def vector_field_jacobian_fd(self, y: np.ndarray, speed_m_s: float) -> np.ndarray:
         """``d vector_field / d y``, shape (2 n_dof, 2 n_dof), by central differences of Exudyn's vector field
-        (step :data:`JACOBIAN_STEP`, combined over ``h`` and ``h / 2``); all 8 n_dof states in one system."""
+        (:func:`wagon.model.richardson_jacobian`, step :data:`wagon.model.LATERAL_JACOBIAN_STEP`); all 8 n_dof states in
+        one system."""
         y = self._state(y, "y")
         speed = check_lateral_speed(speed_m_s)
-        n = 2 * self.n_dof
-        steps = (JACOBIAN_STEP, 0.5 * JACOBIAN_STEP)
-        rows = np.concatenate([np.vstack([y + h * np.eye(n), y - h * np.eye(n)]) for h in steps])
-        rates = self._rates(rows, speed)
-        diffs = [(rates[2 * n * i: 2 * n * i + n] - rates[2 * n * i + n: 2 * n * (i + 1)]).T / (2.0 * h)
-                 for i, h in enumerate(steps)]
-        return 2.0 * diffs[1] - diffs[0]
+        return richardson_jacobian(lambda ys: self._rates(ys, speed), y, LATERAL_JACOBIAN_STEP)
 
     def creep_forces(self, y: np.ndarray, speed_m_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Each wheel's creep force ``(F_x, F_y)`` [N], shape (n_wheels, 2), and each wheelset's flange force [N],
@@ -536,14 +525,6 @@ class ExudynLateralModel(WagonShape):
                                            self.n_dof)
 
     # -- integration -----------------------------------------------------------------------
-    def _times(self, t_eval: np.ndarray, t0: float) -> np.ndarray:
-        t_eval = np.asarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
-            raise ValueError("t_eval: expected a non-empty 1D array of finite times [s]")
-        if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0:
-            raise ValueError(f"t_eval: expected sorted times >= t0 = {t0}, got t_eval[0] = {t_eval[0]}")
-        return t_eval
-
     def _trajectory(self, y0: np.ndarray, t_eval: np.ndarray, t0: float, ps: LateralSystem) -> Trajectory:
         """States at ``t_eval`` from ``y0`` at ``t0`` on the grid ``t0 + k h`` (as ``ExudynModel.simulate``): an
         output between grid points is a partial step from the last one, from which the grid resumes."""
@@ -599,7 +580,7 @@ class ExudynLateralModel(WagonShape):
         ``contact_forces`` each wheel's lateral creep force ``F_y`` [N], left wheel of wheelset 1 first."""
         speed = check_lateral_speed(speed_m_s)
         y0 = self._state(y0)
-        t_eval = self._times(t_eval, float(t0))
+        t_eval = simulation_times(t_eval, float(t0))
         return self._trajectory(y0, t_eval, float(t0), self._system(1, speed))
 
     def simulate_ramp(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float,
@@ -609,7 +590,7 @@ class ExudynLateralModel(WagonShape):
         speed = check_lateral_speed(speed_m_s)
         y0 = self._state(y0)
         t_eval = np.asarray(t_eval, dtype=float)
-        t_eval = self._times(t_eval, float(t_eval.ravel()[0]) if t_eval.size else 0.0)
+        t_eval = simulation_times(t_eval, float(t_eval.ravel()[0]) if t_eval.size else 0.0)
         rate = float(deceleration_m_s2)
         if not math.isfinite(rate):
             raise ValueError(f"deceleration: expected a finite rate [m/s^2], got {deceleration_m_s2!r}")

@@ -38,6 +38,7 @@ from wagon.model import (
     check_speed,
     check_static_equilibrium,
     flow_inputs,
+    simulation_times,
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
@@ -274,11 +275,7 @@ class MujocoModel(WagonShape):
         y0 = np.asarray(y0, dtype=float)
         if y0.shape != (2 * n,):
             raise ValueError(f"y0: expected shape ({2 * n},), got {y0.shape}")
-        t_eval = np.asarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
-            raise ValueError("t_eval: expected a non-empty 1D array of finite times [s]")
-        if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0:
-            raise ValueError(f"t_eval: expected sorted times >= t0 = {t0}, got t_eval[0] = {t_eval[0]}")
+        t_eval = simulation_times(t_eval, t0)
         self._check_reach(float(t_eval[-1]), speed)
         h = self._grid(speed)
         m, d = self._data(h, speed, flat_track=False)

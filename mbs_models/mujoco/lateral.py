@@ -56,6 +56,7 @@ from mbs_models.mujoco.scene import Scene, _principal_inertias
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
     BLOWUP_BOUND,
+    LATERAL_JACOBIAN_STEP,
     MIN_SPEED_KMH,
     NO_WEIGHT_SCALE_N,
     FlowResult,
@@ -69,6 +70,8 @@ from wagon.model import (
     check_lateral_speed,
     flow_inputs,
     kmh_to_m_s,
+    richardson_jacobian,
+    simulation_times,
     speedless_modes_error,
 )
 from wagon.parameters import WagonParameters
@@ -76,14 +79,6 @@ from wagon.track import wagon_track
 
 #: The joints of the lateral kinds' coordinates (module docstring), in the order a body declares them.
 LATERAL_JOINTS: dict[str, tuple[str, str]] = {"y": ("slide", "0 1 0"), "yaw": ("hinge", "0 0 -1")}
-
-#: Step [m, rad, m/s, rad/s] of the central differences of :meth:`MujocoLateralModel.vector_field_jacobian_fd`,
-#: taken at ``h`` and ``h / 2`` and combined as ``2 D(h/2) - D(h)``, as Exudyn's lateral model: the creep
-#: saturation's term ``F_lin |F_lin| / (3 mu N0)`` is C1 but not C2 at zero creepage and leaves ``D(h)`` an error
-#: linear in ``h`` (2e-5 relative at this step, cooperrider), which the combination cancels; what stays is the
-#: round-off of a point's position, a difference of O(1 m) global coordinates, ``eps / h`` (2e-9).
-JACOBIAN_STEP = 1.0e-7
-
 
 def check_lateral_layout(lay: Layout) -> None:
     """``ValueError`` naming what of ``lay`` this builder does not build (bodies in ``y`` and yaw, horizontal
@@ -283,16 +278,10 @@ class MujocoLateralModel(WagonShape):
 
     def vector_field_jacobian_fd(self, y: np.ndarray, speed_m_s: float) -> np.ndarray:
         """``d vector_field / d y``, shape (2 n_dof, 2 n_dof), by central differences of MuJoCo's vector field
-        (step :data:`JACOBIAN_STEP`, combined over ``h`` and ``h / 2``)."""
+        (:func:`wagon.model.richardson_jacobian`, step :data:`wagon.model.LATERAL_JACOBIAN_STEP`)."""
         y = self._state(y, "y")
         speed = check_lateral_speed(speed_m_s)
-        n = 2 * self.n_dof
-        steps = (JACOBIAN_STEP, 0.5 * JACOBIAN_STEP)
-        rows = np.concatenate([np.vstack([y + h * np.eye(n), y - h * np.eye(n)]) for h in steps])
-        rates = self._rates(rows, speed)
-        diffs = [(rates[2 * n * i: 2 * n * i + n] - rates[2 * n * i + n: 2 * n * (i + 1)]).T / (2.0 * h)
-                 for i, h in enumerate(steps)]
-        return 2.0 * diffs[1] - diffs[0]
+        return richardson_jacobian(lambda ys: self._rates(ys, speed), y, LATERAL_JACOBIAN_STEP)
 
     def creep_forces(self, y: np.ndarray, speed_m_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Each wheel's creep force ``(F_x, F_y)`` [N], shape (n_wheels, 2), and each wheelset's flange force [N],
@@ -331,14 +320,6 @@ class MujocoLateralModel(WagonShape):
                                            self.n_dof)
 
     # -- integration -----------------------------------------------------------------------
-    def _times(self, t_eval: np.ndarray, t0: float) -> np.ndarray:
-        t_eval = np.asarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
-            raise ValueError("t_eval: expected a non-empty 1D array of finite times [s]")
-        if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0:
-            raise ValueError(f"t_eval: expected sorted times >= t0 = {t0}, got t_eval[0] = {t_eval[0]}")
-        return t_eval
-
     def _trajectory(self, y0: np.ndarray, t_eval: np.ndarray, t0: float, d: mujoco.MjData) -> Trajectory:
         """States at ``t_eval`` from ``y0`` at ``t0`` on the grid ``t0 + k h``: a sample between grid points is one
         partial step from the last one, after which the grid resumes from that point (its state and time restored:
@@ -388,7 +369,7 @@ class MujocoLateralModel(WagonShape):
         ``contact_forces`` each wheel's lateral creep force ``F_y`` [N], left wheel of wheelset 1 first."""
         speed = check_lateral_speed(speed_m_s)
         y0 = self._state(y0)
-        t_eval = self._times(t_eval, float(t0))
+        t_eval = simulation_times(t_eval, float(t0))
         return self._trajectory(y0, t_eval, float(t0), self._data(speed))
 
     def simulate_ramp(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float,
@@ -398,7 +379,7 @@ class MujocoLateralModel(WagonShape):
         speed = check_lateral_speed(speed_m_s)
         y0 = self._state(y0)
         t_eval = np.asarray(t_eval, dtype=float)
-        t_eval = self._times(t_eval, float(t_eval.ravel()[0]) if t_eval.size else 0.0)
+        t_eval = simulation_times(t_eval, float(t_eval.ravel()[0]) if t_eval.size else 0.0)
         rate = float(deceleration_m_s2)
         if not math.isfinite(rate):
             raise ValueError(f"deceleration: expected a finite rate [m/s^2], got {deceleration_m_s2!r}")
