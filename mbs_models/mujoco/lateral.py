@@ -46,13 +46,12 @@ from mbs_models.mujoco.forces import (
     CALLBACKS,
     CartesianRow,
     WheelsetRow,
-    compile_xml,
     install,
     pack,
     set_speed_law,
     wheelset_forces,
 )
-from mbs_models.mujoco.scene import Scene, _principal_inertias
+from mbs_models.mujoco.scene import Points, Probe, Scene, mjcf
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
     BLOWUP_BOUND,
@@ -77,13 +76,13 @@ from wagon.model import (
 from wagon.parameters import WagonParameters
 from wagon.track import wagon_track
 
-#: The joints of the lateral kinds' coordinates (module docstring), in the order a body declares them.
-LATERAL_JOINTS: dict[str, tuple[str, str]] = {"y": ("slide", "0 1 0"), "yaw": ("hinge", "0 0 -1")}
+#: The lateral kinds' coordinates (their joints: :data:`mbs_models.mujoco.scene.JOINTS`).
+LATERAL_COORDINATES: tuple[str, ...] = ("y", "yaw")
 
 def check_lateral_layout(lay: Layout) -> None:
     """``ValueError`` naming what of ``lay`` this builder does not build (bodies in ``y`` and yaw, horizontal
     spring-dampers, constant-load creep contacts on flanged wheelsets in ``(y, yaw)``)."""
-    lay.check_supported("the MuJoCo lateral model", coordinates=tuple(LATERAL_JOINTS),
+    lay.check_supported("the MuJoCo lateral model", coordinates=LATERAL_COORDINATES,
                         directions=("longitudinal", "lateral"), normal_laws=("constant-load",),
                         tangential_laws=("creep",), flanges=True)
     flanged = {f.wheelset for f in lay.flanges}
@@ -110,54 +109,14 @@ def build_lateral_scene(params: WagonParameters, lay: Layout) -> Scene:
         at = 0 if sus.direction == "longitudinal" else 2
         row[at] += sus.stiffness_n_per_m
         row[at + 1] += sus.damping_n_s_per_m
-    points: list[tuple[str, Point]] = []
-
-    def site(point: Point) -> str:
-        name = f"p{len(points)}"
-        points.append((name, point))
-        return name
-
-    element_sites = [(site(upper), site(lower)) for upper, lower in elements]
-    lines = [
-        f'<mujoco model="wagon-{lay.kind}">',
-        '  <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>',
-        '  <size nuserdata="{nuserdata}"/>',
-        '  <option integrator="RK4" gravity="0 0 0">',
-        '    <flag contact="disable" constraint="disable" autoreset="disable" warmstart="disable"/>',
-        "  </option>",
-        "  <worldbody>",
-    ]
-    for name, point in points:
-        if point.is_ground:
-            lines.append(f'    <site name="{name}" pos="{point.s_m!r} {point.y_m!r} 0"/>')
-    for body in lay.bodies:
-        lines.append(f'    <body name="{body.name}" pos="{body.s_m!r} 0 0">')
-        for coordinate in body.coordinates:  # y before yaw in every lateral layout (check_lateral_layout)
-            kind, axis = LATERAL_JOINTS[coordinate]
-            lines.append(f'      <joint name="{body.name}_{coordinate}" type="{kind}" axis="{axis}"/>')
-        ixx, iyy, izz = _principal_inertias(body)
-        lines.append(f'      <inertial pos="0 0 0" mass="{body.mass_kg!r}" diaginertia="{ixx!r} {iyy!r} {izz!r}"/>')
-        for name, point in points:
-            if point.body == body.name:
-                lines.append(f'      <site name="{name}" pos="{point.s_m!r} {point.y_m!r} 0"/>')
-        lines.append("    </body>")
-    lines += ["  </worldbody>", "</mujoco>"]
-    draft = "\n".join(lines)
-
-    probe = compile_xml(draft.replace("{nuserdata}", "1"))
-    if probe.nq != probe.nv:
+    points = Points()
+    element_sites = [(points.site(upper), points.site(lower)) for upper, lower in elements]
+    draft = mjcf(lay, points, 0.0)
+    probe = Probe(draft)
+    if probe.model.nq != probe.model.nv:
         raise ValueError(f"model: the MuJoCo lateral model's joints are slides and hinges (nq = nv), got nq = "
-                         f"{probe.nq}, nv = {probe.nv}")
-
-    def site_id(name: str) -> int:
-        return mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_SITE, name)
-
-    def body_id(name: str | None) -> int:
-        return 0 if name is None else mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_BODY, name)
-
-    def dof(body: str, coordinate: str) -> int:
-        return int(probe.jnt_dofadr[mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, f"{body}_{coordinate}")])
-
+                         f"{probe.model.nq}, nv = {probe.model.nv}")
+    site_id, body_id, dof = probe.site, probe.body, probe.dof
     cartesians = tuple(
         CartesianRow(site_id(a), body_id(upper.body), site_id(b), body_id(lower.body), *laws)
         for ((upper, lower), laws), (a, b) in zip(elements.items(), element_sites, strict=True)
@@ -169,12 +128,9 @@ def build_lateral_scene(params: WagonParameters, lay: Layout) -> Scene:
                     f.stiffness_n_per_m, f.clearance_m)
         for f in lay.flanges
     )
-    userdata = pack(probe.nbody, probe.nsite, 1.0, 1.0, (), (), n_v=probe.nv, cartesians=cartesians,
-                    wheelsets=wheelsets)
-    qpos_index = np.array([
-        probe.jnt_qposadr[mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, name)] for name in lay.dof_names
-    ], dtype=np.intp)
-    return Scene(draft.replace("{nuserdata}", str(userdata.size)), qpos_index, userdata)
+    userdata = pack(probe.model.nbody, probe.model.nsite, 1.0, 1.0, (), (), n_v=probe.model.nv,
+                    cartesians=cartesians, wheelsets=wheelsets)
+    return Scene(draft.replace("{nuserdata}", str(userdata.size)), probe.qpos_index(lay), userdata)
 
 
 class MujocoLateralModel(WagonShape):
@@ -435,5 +391,5 @@ def build_lateral_model(params: WagonParameters, model: str, solver: SolverSetti
                               callback if callback is not None else "compiled")
 
 
-__all__ = ["LATERAL_JOINTS", "MujocoLateralModel", "build_lateral_model", "build_lateral_scene",
+__all__ = ["LATERAL_COORDINATES", "MujocoLateralModel", "build_lateral_model", "build_lateral_scene",
            "check_lateral_layout"]

@@ -29,9 +29,15 @@ from wagon.layout import Layout, LayoutBody, Point
 from wagon.parameters import WagonParameters
 from wagon.track import CosineTrack, RandomTrack
 
-#: The coordinates MuJoCo's builder gives a body (the vertical kinds'), and the joint of each.
+#: The coordinates the vertical kinds' builder gives a body (the lateral kinds': mbs_models.mujoco.lateral).
 COORDINATES: tuple[str, ...] = ("z", "roll", "pitch")
-JOINTS: dict[str, tuple[str, str]] = {"z": ("slide", "0 0 1"), "roll": ("hinge", "1 0 0"), "pitch": ("hinge", "0 -1 0")}
+#: Each coordinate's joint (type, axis) in the frame above, in the order a body declares them: the slides first,
+#: so that their axes stay the track's whatever the body's angles, then roll before pitch (docs/model.md §2.5:
+#: ``R = R_x(φ) R_y(θ)``); yaw about the upward axis ``-z``, the leading end (at ``-x``) turning left (§7.1).
+JOINTS: dict[str, tuple[str, str]] = {
+    "y": ("slide", "0 1 0"), "z": ("slide", "0 0 1"),
+    "roll": ("hinge", "1 0 0"), "pitch": ("hinge", "0 -1 0"), "yaw": ("hinge", "0 0 -1"),
+}
 
 
 def _principal_inertias(body: LayoutBody) -> tuple[float, float, float]:
@@ -76,56 +82,83 @@ class Scene:
         return d
 
 
-def _site_name(kind: str, index: int) -> str:
-    return f"{kind}{index}"
+class Points:
+    """The force points of a model, each a site named in declaration order (``p0``, ``p1``, ...)."""
+
+    def __init__(self) -> None:
+        self.declared: list[tuple[str, Point]] = []
+
+    def site(self, point: Point) -> str:
+        name = f"p{len(self.declared)}"
+        self.declared.append((name, point))
+        return name
+
+
+def mjcf(layout: Layout, points: Points, gravity_m_per_s2: float) -> str:
+    """The MJCF of ``layout``'s bodies with exactly their coordinates as joints (:data:`JOINTS`) and ``points`` as
+    sites, ``{nuserdata}`` left to fill in: the module docstring's model, for any kind."""
+    lines = [
+        f'<mujoco model="wagon-{layout.kind}">',
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>',
+        '  <size nuserdata="{nuserdata}"/>',
+        f'  <option integrator="RK4" gravity="0 0 {gravity_m_per_s2!r}">',
+        '    <flag contact="disable" constraint="disable" autoreset="disable" warmstart="disable"/>',
+        "  </option>",
+        "  <worldbody>",
+    ]
+    for name, point in points.declared:
+        if point.is_ground:
+            lines.append(f'    <site name="{name}" pos="{point.s_m!r} {point.y_m!r} 0"/>')
+    for body in layout.bodies:
+        lines.append(f'    <body name="{body.name}" pos="{body.s_m!r} 0 0">')
+        for coordinate in (c for c in JOINTS if c in body.coordinates):
+            kind, axis = JOINTS[coordinate]
+            lines.append(f'      <joint name="{body.name}_{coordinate}" type="{kind}" axis="{axis}"/>')
+        ixx, iyy, izz = _principal_inertias(body)
+        lines.append(f'      <inertial pos="0 0 0" mass="{body.mass_kg!r}" diaginertia="{ixx!r} {iyy!r} {izz!r}"/>')
+        for name, point in points.declared:
+            if point.body == body.name:
+                lines.append(f'      <site name="{name}" pos="{point.s_m!r} {point.y_m!r} 0"/>')
+        lines.append("    </body>")
+    lines += ["  </worldbody>", "</mujoco>"]
+    return "\n".join(lines)
+
+
+class Probe:
+    """A draft MJCF compiled once to read MuJoCo's ids of its sites, bodies and joints."""
+
+    def __init__(self, draft: str) -> None:
+        self.model = compile_xml(draft.replace("{nuserdata}", "1"))
+
+    def site(self, name: str) -> int:
+        return mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
+
+    def body(self, name: str | None) -> int:
+        """A body's id; 0 (the world) for the ground (``None``)."""
+        return 0 if name is None else mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
+
+    def dof(self, body: str, coordinate: str) -> int:
+        """MuJoCo's index (``qpos`` and ``qvel`` alike: slides and hinges have one coordinate) of a coordinate."""
+        return int(self.model.jnt_dofadr[mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT,
+                                                             f"{body}_{coordinate}")])
+
+    def qpos_index(self, layout: Layout) -> np.ndarray:
+        """:attr:`Scene.qpos_index` of ``layout``: MuJoCo's index of each state coordinate."""
+        return np.array([self.dof(b.name, c) for b in layout.bodies for c in b.coordinates], dtype=np.intp)
 
 
 def build_scene(params: WagonParameters, layout: Layout, track: CosineTrack | RandomTrack) -> Scene:
     """The MJCF of ``layout`` and the tables of its suspensions and contacts on ``track``."""
     g = params.environment.gravity_m_per_s2 if layout.weighted else 0.0
-    points: list[tuple[str, Point]] = []  # (site name, point) in the order they are declared
-
-    def site(point: Point) -> str:
-        name = _site_name("p", len(points))
-        points.append((name, point))
-        return name
-
-    spring_sites = [(site(s.upper), site(s.lower)) for s in layout.suspensions]
-    contact_sites = [site(c.point) for c in layout.contacts]
-
-    lines = [
-        f'<mujoco model="wagon-{layout.kind}">',
-        '  <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>',
-        '  <size nuserdata="{nuserdata}"/>',
-        f'  <option integrator="RK4" gravity="0 0 {g!r}">',
-        '    <flag contact="disable" constraint="disable" autoreset="disable" warmstart="disable"/>',
-        "  </option>",
-        "  <worldbody>",
-    ]
-    for name, point in points:
-        if point.is_ground:
-            lines.append(f'    <site name="{name}" pos="{point.s_m!r} {point.y_m!r} 0"/>')
-    for body in layout.bodies:
-        lines.append(f'    <body name="{body.name}" pos="{body.s_m!r} 0 0">')
-        for coordinate in (c for c in COORDINATES if c in body.coordinates):
-            kind, axis = JOINTS[coordinate]
-            lines.append(f'      <joint name="{body.name}_{coordinate}" type="{kind}" axis="{axis}"/>')
-        ixx, iyy, izz = _principal_inertias(body)
-        lines.append(f'      <inertial pos="0 0 0" mass="{body.mass_kg!r}" diaginertia="{ixx!r} {iyy!r} {izz!r}"/>')
-        for name, point in points:
-            if point.body == body.name:
-                lines.append(f'      <site name="{name}" pos="{point.s_m!r} {point.y_m!r} 0"/>')
-        lines.append("    </body>")
-    lines += ["  </worldbody>", "</mujoco>"]
-    draft = "\n".join(lines)
-
-    probe = compile_xml(draft.replace("{nuserdata}", "1"))
-
-    def site_id(name: str) -> int:
-        return mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_SITE, name)
+    points = Points()
+    spring_sites = [(points.site(s.upper), points.site(s.lower)) for s in layout.suspensions]
+    contact_sites = [points.site(c.point) for c in layout.contacts]
+    draft = mjcf(layout, points, g)
+    probe = Probe(draft)
+    site_id = probe.site
 
     def body_id(point: Point) -> int:
-        return 0 if point.is_ground else mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_BODY, point.body)
+        return probe.body(point.body)
 
     springs = tuple(
         SpringRow(site_id(up), body_id(s.upper), site_id(low), body_id(s.lower), s.stiffness_n_per_m,
@@ -138,11 +171,8 @@ def build_scene(params: WagonParameters, layout: Layout, track: CosineTrack | Ra
                                          strict=True)
     )
     dx = track.profile.dx_m if isinstance(track, RandomTrack) else 1.0
-    userdata = pack(probe.nbody, probe.nsite, params.hertz_coefficient, dx, springs, contacts)
-    qpos_index = np.array([
-        probe.jnt_qposadr[mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, name)] for name in layout.dof_names
-    ], dtype=np.intp)
-    return Scene(draft.replace("{nuserdata}", str(userdata.size)), qpos_index, userdata)
+    userdata = pack(probe.model.nbody, probe.model.nsite, params.hertz_coefficient, dx, springs, contacts)
+    return Scene(draft.replace("{nuserdata}", str(userdata.size)), probe.qpos_index(layout), userdata)
 
 
 def _contact_row(scale: float, offset_m: float, rail: str, track: CosineTrack | RandomTrack, site: int,
