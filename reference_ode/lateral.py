@@ -34,6 +34,8 @@ from wagon.model import (
     check_lateral_speed,
     flow_inputs,
     kmh_to_m_s,
+    ramp_inputs,
+    simulation_times,
     speedless_modes_error,
 )
 from wagon.parameters import WagonParameters
@@ -149,14 +151,6 @@ class LateralReferenceModel(WagonShape):
         last = duration - n_steps * h
         return n_steps, (last if last > integrate.GRID_TOL * h else 0.0)
 
-    def _times(self, t_eval: np.ndarray, t0: float) -> np.ndarray:
-        t_eval = np.ascontiguousarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size == 0:
-            raise ValueError("t_eval: expected a non-empty 1-D array of times [s]")
-        if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0 or not np.all(np.isfinite(t_eval)):
-            raise ValueError("t_eval: expected finite sorted times >= t0")
-        return t_eval
-
     def _trajectory(self, y0: np.ndarray, t_eval: np.ndarray, t0: float, p: np.ndarray) -> Trajectory:
         out_y = np.empty((t_eval.size, 2 * self.n_dof))
         n_ok, code = integrate.simulate(lateral_kernels.rhs, lateral_kernels.kinks, p, y0, float(t0), self.step_s,
@@ -176,20 +170,14 @@ class LateralReferenceModel(WagonShape):
         """States at exactly ``t_eval`` (sorted, ``>= t0``) from ``y0`` at ``t0`` at constant speed."""
         speed = check_lateral_speed(speed_m_s)
         y0 = self._state(y0)
-        t_eval = self._times(t_eval, t0)
+        t_eval = simulation_times(t_eval, t0)
         return self._trajectory(y0, t_eval, float(t0), lateral_kernels.set_speed(self._p, speed))
 
     def simulate_ramp(self, y0: np.ndarray, t_eval: np.ndarray, speed_m_s: float,
                       deceleration_m_s2: float) -> Trajectory:
         """States at ``t_eval`` from ``y0`` at ``t_eval[0]`` with ``V(t) = speed - deceleration (t - t_eval[0])``."""
-        speed = check_lateral_speed(speed_m_s)
+        t_eval, speed, rate = ramp_inputs(t_eval, speed_m_s, deceleration_m_s2)
         y0 = self._state(y0)
-        t_eval = np.ascontiguousarray(t_eval, dtype=float)
-        t_eval = self._times(t_eval, float(t_eval.ravel()[0]) if t_eval.size else 0.0)
-        rate = float(deceleration_m_s2)
-        if not math.isfinite(rate):
-            raise ValueError(f"deceleration: expected a finite rate [m/s^2], got {deceleration_m_s2!r}")
-        check_lateral_speed(speed - rate * float(t_eval[-1] - t_eval[0]))
         t0 = float(t_eval[0])
         return self._trajectory(y0, t_eval, t0, lateral_kernels.set_speed(self._p, speed, rate, t0))
 

@@ -77,6 +77,7 @@ from wagon.model import (
     check_static_equilibrium,
     dof_names,
     flow_inputs,
+    simulation_times,
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
@@ -378,11 +379,7 @@ class ReferenceModel(WagonShape):
         """States at exactly ``t_eval`` (sorted, ``>= t0``) from ``y0`` at ``t0``; see the module docstring."""
         speed = check_speed(speed_m_s)
         y0 = self._state(y0)
-        t_eval = np.ascontiguousarray(t_eval, dtype=float)
-        if t_eval.ndim != 1 or t_eval.size == 0:
-            raise ValueError("t_eval: expected a non-empty 1-D array of times [s]")
-        if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0 or not np.all(np.isfinite(t_eval)):
-            raise ValueError("t_eval: expected finite sorted times >= t0")
+        t_eval = simulation_times(t_eval, t0)
         self._check_reach(float(t_eval[-1]), speed)
         if self.solver.method == "dop853":
             return self._simulate_dop853(y0, t_eval, speed, float(t0))

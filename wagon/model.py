@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
@@ -631,13 +632,40 @@ def flow_inputs(y0s: np.ndarray, duration: float, n_dof: int) -> np.ndarray:
 
 def simulation_times(t_eval: np.ndarray, t0: float) -> np.ndarray:
     """``t_eval`` as a float array of sorted, finite times >= ``t0`` [s]; ``ValueError`` naming ``t_eval``
-    otherwise: the input check of every engine's ``simulate`` (protocol rules 4 and 7)."""
-    t_eval = np.asarray(t_eval, dtype=float)
+    otherwise: the input check of every engine's ``simulate`` (protocol rules 4 and 7). C-contiguous, as the
+    compiled integrators read it."""
+    t_eval = np.ascontiguousarray(t_eval, dtype=float)
     if t_eval.ndim != 1 or t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
         raise ValueError("t_eval: expected a non-empty 1D array of finite times [s]")
     if np.any(np.diff(t_eval) < 0.0) or t_eval[0] < t0:
         raise ValueError(f"t_eval: expected sorted times >= t0 = {t0}, got t_eval[0] = {t_eval[0]}")
     return t_eval
+
+
+def ramp_inputs(t_eval: np.ndarray, speed_m_s: float, deceleration_m_s2: float) -> tuple[np.ndarray, float, float]:
+    """``(t_eval, speed, deceleration)`` of an ``AutonomousModel.simulate_ramp`` call (rule A4), checked: sorted
+    finite times (the ramp starts at ``t_eval[0]``), a finite deceleration [m/s^2], and a speed within the lateral
+    kinds' range at both ends of the ramp; ``ValueError`` naming the input otherwise."""
+    speed = check_lateral_speed(speed_m_s)
+    t_eval = np.ascontiguousarray(t_eval, dtype=float)
+    t_eval = simulation_times(t_eval, float(t_eval.ravel()[0]) if t_eval.size else 0.0)
+    rate = float(deceleration_m_s2)
+    if not math.isfinite(rate):
+        raise ValueError(f"deceleration: expected a finite rate [m/s^2], got {deceleration_m_s2!r}")
+    check_lateral_speed(speed - rate * float(t_eval[-1] - t_eval[0]))
+    return t_eval, speed, rate
+
+
+def screened_flow(y: np.ndarray) -> FlowResult:
+    """A flow's end states with every row that left :data:`BLOWUP_BOUND` or became non-finite set to NaN and the
+    result BLOWUP, naming the rows (the other rows are kept: protocol rule 6, rows do not interact)."""
+    failed = np.flatnonzero(~np.all(np.isfinite(y) & (np.abs(y) <= BLOWUP_BOUND), axis=1))
+    if failed.size:
+        y = y.copy()
+        y[failed] = np.nan
+        return FlowResult(y=y, status=Status.BLOWUP, message=f"rows {failed.tolist()} left |y| <= {BLOWUP_BOUND:g} "
+                          "or became non-finite (set to NaN)")
+    return FlowResult(y=y, status=Status.SUCCESS)
 
 
 #: Step [m, rad, m/s, rad/s] of a multibody engine's central-difference Jacobian of a lateral kind's vector field

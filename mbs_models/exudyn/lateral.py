@@ -73,7 +73,6 @@ from mbs_models.exudyn.solver import DEFAULT_SOLVER, GRID_TOLERANCE, StepGrid, s
 from wagon.creep import flange_force, wheelset_creep
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
-    BLOWUP_BOUND,
     LATERAL_JACOBIAN_STEP,
     MIN_SPEED_KMH,
     NO_WEIGHT_SCALE_N,
@@ -87,7 +86,9 @@ from wagon.model import (
     check_finite_state,
     check_lateral_speed,
     kmh_to_m_s,
+    ramp_inputs,
     richardson_jacobian,
+    screened_flow,
     simulation_times,
     speedless_modes_error,
 )
@@ -587,15 +588,9 @@ class ExudynLateralModel(WagonShape):
                       deceleration_m_s2: float) -> Trajectory:
         """States at ``t_eval`` from ``y0`` at ``t_eval[0]`` with ``V(t) = speed - deceleration (t - t_eval[0])``
         in the contact law, evaluated at each stage's time (rule A4)."""
-        speed = check_lateral_speed(speed_m_s)
+        t_eval, speed, rate = ramp_inputs(t_eval, speed_m_s, deceleration_m_s2)
         y0 = self._state(y0)
-        t_eval = np.asarray(t_eval, dtype=float)
-        t_eval = simulation_times(t_eval, float(t_eval.ravel()[0]) if t_eval.size else 0.0)
-        rate = float(deceleration_m_s2)
-        if not math.isfinite(rate):
-            raise ValueError(f"deceleration: expected a finite rate [m/s^2], got {deceleration_m_s2!r}")
         t0 = float(t_eval[0])
-        check_lateral_speed(speed - rate * float(t_eval[-1] - t0))
         return self._trajectory(y0, t_eval, t0, self._system(1, speed, rate, t0))
 
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
@@ -616,12 +611,7 @@ class ExudynLateralModel(WagonShape):
         if not ok:
             return FlowResult(y=ps.get_state(), status=Status.SOLVER_FAILURE, message=message)
         y = ps.get_state()
-        failed = np.flatnonzero(~np.all(np.isfinite(y) & (np.abs(y) <= BLOWUP_BOUND), axis=1))
-        if failed.size:
-            y[failed] = np.nan
-            return FlowResult(y=y, status=Status.BLOWUP, message=f"rows {failed.tolist()} left |y| <= "
-                              f"{BLOWUP_BOUND:g} or became non-finite (set to NaN)")
-        return FlowResult(y=y, status=Status.SUCCESS)
+        return screened_flow(y)
 
 
 def build_lateral_model(params: WagonParameters, model: str, solver: SolverSettings | None = None,

@@ -54,7 +54,6 @@ from mbs_models.mujoco.forces import (
 from mbs_models.mujoco.scene import Points, Probe, Scene, mjcf
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
-    BLOWUP_BOUND,
     LATERAL_JACOBIAN_STEP,
     MIN_SPEED_KMH,
     NO_WEIGHT_SCALE_N,
@@ -62,14 +61,15 @@ from wagon.model import (
     LinearModes,
     SolverSettings,
     StaticEquilibrium,
-    Status,
     Trajectory,
     WagonShape,
     check_finite_state,
     check_lateral_speed,
     flow_inputs,
     kmh_to_m_s,
+    ramp_inputs,
     richardson_jacobian,
+    screened_flow,
     simulation_times,
     speedless_modes_error,
 )
@@ -332,15 +332,9 @@ class MujocoLateralModel(WagonShape):
                       deceleration_m_s2: float) -> Trajectory:
         """States at ``t_eval`` from ``y0`` at ``t_eval[0]`` with ``V(t) = speed - deceleration (t - t_eval[0])``
         in the creep law, evaluated at each stage's time (rule A4)."""
-        speed = check_lateral_speed(speed_m_s)
+        t_eval, speed, rate = ramp_inputs(t_eval, speed_m_s, deceleration_m_s2)
         y0 = self._state(y0)
-        t_eval = np.asarray(t_eval, dtype=float)
-        t_eval = simulation_times(t_eval, float(t_eval.ravel()[0]) if t_eval.size else 0.0)
-        rate = float(deceleration_m_s2)
-        if not math.isfinite(rate):
-            raise ValueError(f"deceleration: expected a finite rate [m/s^2], got {deceleration_m_s2!r}")
         t0 = float(t_eval[0])
-        check_lateral_speed(speed - rate * float(t_eval[-1] - t0))
         return self._trajectory(y0, t_eval, t0, self._data(speed, rate, t0))
 
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
@@ -375,12 +369,7 @@ class MujocoLateralModel(WagonShape):
             if partial is not None and k == steps:
                 mujoco.mj_step(partial, d)
             out[i] = self._get_state(d)
-        failed = np.flatnonzero(~np.all(np.isfinite(out) & (np.abs(out) <= BLOWUP_BOUND), axis=1))
-        if failed.size:
-            out[failed] = np.nan
-            return FlowResult(y=out, status=Status.BLOWUP, message=f"rows {failed.tolist()} left |y| <= "
-                              f"{BLOWUP_BOUND:g} or became non-finite (set to NaN)")
-        return FlowResult(y=out, status=Status.SUCCESS)
+        return screened_flow(out)
 
 
 def build_lateral_model(params: WagonParameters, model: str, solver: SolverSettings | None = None,
