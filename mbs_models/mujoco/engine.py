@@ -23,7 +23,6 @@ import numpy as np
 
 from mbs_models.mujoco.forces import CALLBACKS, contact_forces, install, set_speed
 from mbs_models.mujoco.scene import COORDINATES, Scene, build_scene
-from wagon.contact import hertz_compression
 from wagon.layout import LATERAL_KINDS, Layout, layout
 from wagon.model import (
     NO_WEIGHT_SCALE_N,
@@ -189,8 +188,9 @@ class MujocoModel(WagonShape):
         q = np.zeros(n)
         share = weights.sum() / max(self.n_wheels, 1)
         for c in self.layout.contacts:
-            q[self.layout.dof_index(c.wheelset, "z")] = hertz_compression(share / c.hertz_scale,
-                                                                          self.params.hertz_coefficient)
+            # Hertz's law inverted, delta = G (F / c)^(2/3) (docs/model.md §3.2): only Newton's start
+            q[self.layout.dof_index(c.wheelset, "z")] = (self.params.hertz_coefficient
+                                                         * (share / c.hertz_scale) ** (2.0 / 3.0))
         if self.n_wheels and not weight > 0.0:
             return self._failed_static(q, f"the wagon has no weight (largest weight {weight:g} N): gravity must be "
                                        "positive")
