@@ -619,12 +619,28 @@ def check_static_equilibrium(eq: StaticEquilibrium, params: WagonParameters, mod
     )
 
 
+def check_exact_kinematics(engine_label: str, kinematics: str | None) -> None:
+    """``ValueError`` naming ``kinematics`` unless it is ``"exact"`` or ``None`` (the default): a multibody engine
+    has exact rigid-body kinematics only; the paper's small-angle equations are the reference's (docs/model.md §5)."""
+    if kinematics not in (None, "exact"):
+        raise ValueError(
+            f'kinematics: the {engine_label} engine has exact rigid-body kinematics only ("exact"); got '
+            f"{kinematics!r}. Use the reference engine for the paper's small-angle equations."
+        )
+
+
+def state_rows(ys: np.ndarray, n_dof: int, name: str = "ys") -> np.ndarray:
+    """``ys`` as a C-contiguous float array of shape (k, 2 n_dof); ``ValueError`` naming ``name`` otherwise."""
+    ys = np.ascontiguousarray(np.atleast_2d(ys), dtype=float)
+    if ys.ndim != 2 or ys.shape[1] != 2 * n_dof:
+        raise ValueError(f"{name}: expected shape (k, {2 * n_dof}), got {ys.shape}")
+    return ys
+
+
 def flow_inputs(y0s: np.ndarray, duration: float, n_dof: int) -> np.ndarray:
     """``y0s`` as a C-contiguous float array of shape (k, 2 n_dof); ``ValueError`` naming ``y0s`` or ``duration``
     (a finite time >= 0 [s]) otherwise: the input check of every engine's ``flow``."""
-    y0s = np.ascontiguousarray(np.atleast_2d(y0s), dtype=float)
-    if y0s.ndim != 2 or y0s.shape[1] != 2 * n_dof:
-        raise ValueError(f"y0s: expected shape (k, {2 * n_dof}), got {y0s.shape}")
+    y0s = state_rows(y0s, n_dof, "y0s")
     if not (duration >= 0.0 and np.isfinite(duration)):
         raise ValueError(f"duration: expected a finite time >= 0 [s], got {duration!r}")
     return y0s

@@ -37,6 +37,7 @@ from wagon.model import (
     Status,
     Trajectory,
     WagonShape,
+    check_exact_kinematics,
     check_finite_state,
     check_speed,
     check_static_equilibrium,
@@ -397,11 +398,7 @@ def build_model(
         ``None``: the kind's default, ``"symbolic"`` (Hertz) or ``"compiled"`` (creep,
         :mod:`mbs_models.exudyn.lateral`).
     """
-    if kinematics not in (None, "exact"):
-        raise ValueError(
-            f'kinematics: the Exudyn engine has exact rigid-body kinematics only ("exact"); got {kinematics!r}. '
-            "Use the reference engine for the paper's small-angle equations."
-        )
+    check_exact_kinematics("Exudyn", kinematics)
     if model in LATERAL_KINDS:
         return build_lateral_model(params, model, solver, contact_function)
     return ExudynModel(params, model, solver if solver is not None else DEFAULT_SOLVER,

@@ -33,6 +33,7 @@ from wagon.model import (
     Status,
     Trajectory,
     WagonShape,
+    check_exact_kinematics,
     check_finite_state,
     check_speed,
     check_static_equilibrium,
@@ -361,11 +362,7 @@ def build_model(
     callback : {"compiled", "python"} or None
         ``None``: ``"compiled"``.
     """
-    if kinematics not in (None, "exact"):
-        raise ValueError(
-            f'kinematics: the MuJoCo engine has exact rigid-body kinematics only ("exact"); got {kinematics!r}. '
-            "Use the reference engine for the paper's small-angle equations."
-        )
+    check_exact_kinematics("MuJoCo", kinematics)
     if model in LATERAL_KINDS:
         # imported here: the lateral module builds on this one's stepping (advance, the grid tolerance)
         from mbs_models.mujoco.lateral import build_lateral_model

@@ -72,6 +72,7 @@ from wagon.model import (
     screened_flow,
     simulation_times,
     speedless_modes_error,
+    state_rows,
 )
 from wagon.parameters import WagonParameters
 from wagon.track import wagon_track
@@ -227,10 +228,7 @@ class MujocoLateralModel(WagonShape):
 
     def vector_fields(self, ys: np.ndarray, speed_m_s: float) -> np.ndarray:
         """``dy/dt`` of every row of ``ys``, shape (k, 2 n_dof), all rows in one ``MjData`` (rule A2)."""
-        ys = np.ascontiguousarray(np.atleast_2d(ys), dtype=float)
-        if ys.ndim != 2 or ys.shape[1] != 2 * self.n_dof:
-            raise ValueError(f"ys: expected shape (k, {2 * self.n_dof}), got {ys.shape}")
-        return self._rates(ys, check_lateral_speed(speed_m_s))
+        return self._rates(state_rows(ys, self.n_dof), check_lateral_speed(speed_m_s))
 
     def vector_field_jacobian_fd(self, y: np.ndarray, speed_m_s: float) -> np.ndarray:
         """``d vector_field / d y``, shape (2 n_dof, 2 n_dof), by central differences of MuJoCo's vector field
