@@ -333,6 +333,16 @@ class ReferenceModel(WagonShape):
         else:
             # no wheel: the spring-dampers alone hold the bodies, and a model without weight rests at the reference
             start_stiffness, weight = mats.K, max(weight, NO_WEIGHT_SCALE_N)
+        condition = float(np.linalg.cond(start_stiffness))
+        if not condition < 1.0 / np.finfo(float).eps:
+            # decided here rather than by LAPACK: whether an exact zero pivot appears in a matrix singular to
+            # round-off depends on the BLAS kernel, so the outcome (and its message) would depend on the machine
+            return StaticEquilibrium(
+                q=zeros, contact_forces=np.zeros(self.n_wheels), residual=math.nan, status=Status.SOLVER_FAILURE,
+                message=f"the stiffness that holds the wagon is singular to round-off (condition number "
+                        f"{condition:.3g}): nothing holds some coordinate against its weight (a contact stiffness far "
+                        "below the suspension's, e.g. a vanishing wheel radius)",
+            )
         try:
             q0 = np.linalg.solve(start_stiffness, mats.Fg)
             res = newton(self._static_force, self._static_stiffness, q0, scale=weight, tol=_NEWTON_TARGET)

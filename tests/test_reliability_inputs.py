@@ -208,7 +208,10 @@ def test_both_engines_apply_the_shared_check(monkeypatch, engine):
 def test_soft_contact_equilibrium_is_a_failure_not_a_result():
     params = resolve_parameters("paper", None, ("wheelset.rolling_radius_m=1e-300",))
     eq = build_model("reference", params, "quarter").static_equilibrium()
-    assert eq.status is Status.SOLVER_FAILURE and "beyond the bound of 10 m" in eq.message
+    # the contact stiffness ~ sqrt(R) is nothing beside the suspension's: the start stiffness is singular to
+    # round-off, refused by its condition number (LAPACK's zero pivot, or a huge step, depends on the BLAS kernel)
+    assert eq.status is Status.SOLVER_FAILURE
+    assert eq.message.startswith("the stiffness that holds the wagon is singular to round-off"), eq.message
     with pytest.raises(ComputationError):
         eq.state()
     with pytest.raises(ComputationError):
@@ -233,7 +236,8 @@ def test_commands_from_an_impossible_equilibrium_exit_1(capsys, tmp_path, argv):
     code, out, err = run_cli(capsys, *argv, *SOFT_CONTACT)
     assert code == 1
     line = one_line(err)
-    assert line.startswith(f"wagon-study {argv[0]}: error: static equilibrium: ") and "carbody_z" in line
+    assert line.startswith(f"wagon-study {argv[0]}: error: static equilibrium: the stiffness that holds the wagon is "
+                           "singular to round-off")
     assert out == "" and not (tmp_path / "run.csv").exists()
 
 
