@@ -136,6 +136,13 @@ DS_SHRINK = 0.5
 #: step jumped across a sharp turn or onto another branch, and the step is retried at half the length.
 MIN_TANGENT_COS = 0.9
 
+#: Largest distance of an accepted corrector solution from its predictor, in steps (scaled units): the corrector
+#: moves the point within the hyperplane normal to the tangent, so a solution farther than the step itself (seen
+#: from the last point, more than 45 degrees off the tangent) is another part of the branch reached across a fold,
+#: or another branch, and the step is retried at half the length, the distance test of predictor-corrector step
+#: control (Seydel Ch. 4; Allgower & Georg, Numerical Continuation Methods, 1990, §6.1).
+MAX_CORRECTION_STEPS = 1.0
+
 #: Samples of one period used for a cycle's peak-to-peak (each extremum refined by a parabola through its
 #: neighbours: error ~ (2 pi / n)^4 / 24 of the amplitude for a near-harmonic motion, 1e-7 at 256).
 DEFAULT_CYCLE_SAMPLES = 256
@@ -1272,7 +1279,7 @@ def _cycle_from_newton(model: AutonomousModel, run: _Newton, phase_label: str, t
     status, message = Status.SUCCESS, ""
     if not st.ok:
         status, message = st, msg
-    elif float(np.max(ptp)) <= DEGENERATE_FACTOR * newton_threshold(tol, x):
+    elif _degenerate_extent(ptp, tol, x):
         status = Status.SOLVER_FAILURE
         message = (f"Newton converged on the equilibrium, not a cycle (largest peak-to-peak {np.max(ptp):.3g}): "
                    "start from a state on the oscillation")
@@ -1283,6 +1290,16 @@ def _cycle_from_newton(model: AutonomousModel, run: _Newton, phase_label: str, t
         stable=bool(status.ok and np.all(np.abs(nontrivial) < 1.0)), peak_to_peak=ptp, monodromy_method=ev.method,
         fd_rel_step=ev.rel_step, tol=float(tol), status=status, message=message,
     )
+
+
+def _degenerate_extent(ptp: np.ndarray, tol: float, x: np.ndarray) -> bool:
+    """Whether a converged "cycle" of peak-to-peak ``ptp`` is the equilibrium (no motion beyond Newton's noise)."""
+    return float(np.max(ptp)) <= DEGENERATE_FACTOR * newton_threshold(tol, x)
+
+
+def _degenerate(cycle: CycleResult, tol: float) -> bool:
+    """Whether ``cycle`` failed because Newton converged on the equilibrium (:func:`_degenerate_extent`)."""
+    return cycle.peak_to_peak.size > 0 and _degenerate_extent(cycle.peak_to_peak, tol, cycle.state)
 
 
 def _check_common(model: AutonomousModel, tol: float, max_iter: int, monodromy: str, phase_index: int | None,
@@ -1732,6 +1749,10 @@ def continue_cycles(
         assert phase is not None  # a converged cycle moves: f(x_k) != 0
         run = _correct(model, p.z, p.tangent, sigma, h, p.z + h * sigma * p.tangent, phase, **kw)
         reject = "" if run.converged else (run.message or "no convergence")
+        if not reject:
+            moved = float(np.linalg.norm((run.z - (p.z + h * sigma * p.tangent)) / sigma))
+            if moved > MAX_CORRECTION_STEPS * h:
+                reject = f"the corrector moved {moved / h:.3g} steps off the predictor"
         t_new = None
         if not reject:
             t_new = _tangent(model, run.ev, _make_phase(model, run.z[:n], float(run.z[-1]), phase_index) or phase,
@@ -1753,6 +1774,11 @@ def continue_cycles(
             stop = "v_min" if V < lo else "v_max"
             break
         cycle = _cycle_from_newton(model, run, label, tol, n_samples)
+        if not cycle.status.ok and _degenerate(cycle, tol) and h * DS_SHRINK >= step_min:
+            # the corrector fell onto the equilibrium, which solves the periodic problem for any period: a step too
+            # long for the predictor (beyond a fold, typically), rejected like one whose corrector failed
+            h *= DS_SHRINK
+            continue
         if not cycle.status.ok:
             stop, status = "failure", cycle.status
             notes.append(f"point {len(points)} (V = {V:.6g} m/s): {cycle.message}")
