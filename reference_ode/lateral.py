@@ -5,6 +5,8 @@ are ``reference_ode.lateral_kernels``' (assembled from the layout, both kinemati
 of ``reference_ode.integrate`` with the fixed step ``solver.max_step_s`` on the grid ``t0 + k h`` (there is no
 forcing period to divide), the flange's kinks located exactly (docs/analyses.md §11.4), so that the tangent flow
 is the derivative of the map the state follows and a cycle's trivial Floquet multiplier is 1 to round-off.
+``solver.method = "rk4-stepped"`` is the same RK4 stepping across the kinks as an integrator without event location
+does (Exudyn's and MuJoCo's): :meth:`LateralReferenceModel.stepping_across_kinks` gives it.
 
 There is no weight to carry (the bodies move in the horizontal plane): the static equilibrium is the centred
 state, at any speed the steady motion too (straight, perfect track: :class:`wagon.track.PerfectTrack`).
@@ -12,6 +14,7 @@ state, at any speed the steady motion too (straight, perfect track: :class:`wago
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -41,8 +44,15 @@ from wagon.model import (
 from wagon.parameters import WagonParameters
 from wagon.track import wagon_track
 
-#: The one integrator: the fixed-step RK4 whose tangent is the derivative of its own map.
-METHODS = ("rk4",)
+#: The fixed-step RK4 with the kinks located, whose tangent is the derivative of its own map; and the same RK4
+#: stepping across them (each stage on its own state's side), the integrator of an engine without event location.
+METHODS = ("rk4", "rk4-stepped")
+
+#: method -> (right-hand side, Jacobian, kink function) given to ``reference_ode.integrate``.
+_FIELDS = {
+    "rk4": (lateral_kernels.rhs, lateral_kernels.jacobian, lateral_kernels.kinks),
+    "rk4-stepped": (lateral_kernels.rhs_stepped, lateral_kernels.jacobian_stepped, lateral_kernels.kinks_unlocated),
+}
 
 
 @dataclass(frozen=True)
@@ -72,6 +82,19 @@ class LateralReferenceModel(WagonShape):
         object.__setattr__(self, "layout", lay)
         object.__setattr__(self, "track", wagon_track(self.params, lay))  # straight, perfect track
         object.__setattr__(self, "_p", lateral_kernels.pack(lay, self.params, self.kinematics == "exact"))
+        for name, function in zip(("_rhs", "_jacobian", "_kinks"), _FIELDS[self.solver.method], strict=True):
+            object.__setattr__(self, name, function)
+
+    @property
+    def locates_kinks(self) -> bool:
+        """Whether the integrator splits its steps at the flange's kinks (``solver.method = "rk4"``)."""
+        return self.solver.method == "rk4"
+
+    def stepping_across_kinks(self) -> LateralReferenceModel:
+        """The same model integrated by the same RK4 without locating the kinks: every stage evaluates the law of
+        its own state's side of each flange surface, as Exudyn's and MuJoCo's fixed-step RK4 do (docs/analyses.md
+        §11.4), so that a difference from those engines is engine error alone."""
+        return dataclasses.replace(self, solver=dataclasses.replace(self.solver, method="rk4-stepped"))
 
     # -- pointwise evaluations -----------------------------------------------------------
     def _params_at(self, y: np.ndarray, speed: float, deceleration: float = 0.0, t_ramp: float = 0.0) -> np.ndarray:
@@ -153,7 +176,7 @@ class LateralReferenceModel(WagonShape):
 
     def _trajectory(self, y0: np.ndarray, t_eval: np.ndarray, t0: float, p: np.ndarray) -> Trajectory:
         out_y = np.empty((t_eval.size, 2 * self.n_dof))
-        n_ok, code = integrate.simulate(lateral_kernels.rhs, lateral_kernels.kinks, p, y0, float(t0), self.step_s,
+        n_ok, code = integrate.simulate(self._rhs, self._kinks, p, y0, float(t0), self.step_s,
                                         t_eval, out_y)
         status, message = Status.SUCCESS, ""
         if code != integrate.OK:
@@ -187,7 +210,7 @@ class LateralReferenceModel(WagonShape):
         y0s = flow_inputs(y0s, duration, self.n_dof)
         n_steps, last = self._grid(float(duration))
         out = np.empty_like(y0s)
-        codes = integrate.flow_rows(lateral_kernels.rhs, lateral_kernels.kinks,
+        codes = integrate.flow_rows(self._rhs, self._kinks,
                                     lateral_kernels.set_speed(self._p, speed), y0s, float(t0), self.step_s, n_steps,
                                     last, out)
         failed = np.flatnonzero(codes != integrate.OK)
@@ -204,7 +227,7 @@ class LateralReferenceModel(WagonShape):
         if Q0.ndim != 2 or Q0.shape[0] != 2 * self.n_dof:
             raise ValueError(f"Q0: expected shape ({2 * self.n_dof}, p), got {Q0.shape}")
         n_steps, last = self._grid(float(duration))
-        y1, Q1, code = integrate.flow_tangent(lateral_kernels.rhs, lateral_kernels.jacobian, lateral_kernels.kinks,
+        y1, Q1, code = integrate.flow_tangent(self._rhs, self._jacobian, self._kinks,
                                               lateral_kernels.set_speed(self._p, speed), y0, Q0, float(t0),
                                               self.step_s, n_steps, last)
         if code != integrate.OK:

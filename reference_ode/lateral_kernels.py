@@ -328,3 +328,54 @@ def kinks(t, y_ptr, p_ptr, out_ptr, n):
     """:func:`kinks_of` as the integrator's kink function."""
     p = numba.carray(p_ptr, _length(p_ptr))
     kinks_of(t, numba.carray(y_ptr, n), p, numba.carray(out_ptr, max(int(p[0]), 1)))
+
+
+# -- stepping across the kinks: the field an integrator without event location evaluates --------------------------
+# Exudyn's and MuJoCo's fixed-step RK4 evaluate the flange law at each stage on the stage state's own side of the
+# kink and never split a step (docs/analyses.md §11.4). These three functions give the reference that integrator:
+# the field and its Jacobian flag every stage from its own state, and the kink function reads every surface as lying
+# on its flagged side, so ``reference_ode.integrate`` never sees a crossing to locate. The reference then differs
+# from those engines by engine error alone, and from its located self by what stepping across the kinks costs.
+
+
+@numba.njit(cache=True)
+def flag_own_side(y, p):
+    """Set the region flags ``p[1 : 1 + m]`` from the state's own side of every flange surface."""
+    m = int(p[0])
+    h = 1 + m
+    ow = h + HEADER + BODY * int(p[h + 5]) + ELEMENT * int(p[h + 6])
+    for w in range(int(p[h + 7])):
+        r = ow + WHEELSET * w
+        iy = int(p[r])
+        kink = int(p[r + 10])
+        p[1 + kink] = 1.0 if y[iy] - p[r + 9] > 0.0 else 0.0
+        p[2 + kink] = 1.0 if -y[iy] - p[r + 9] > 0.0 else 0.0
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def rhs_stepped(t, y_ptr, p_ptr, out_ptr, n):
+    """:data:`rhs` with each evaluation's flags its own state's."""
+    y = numba.carray(y_ptr, n)
+    p = numba.carray(p_ptr, _length(p_ptr))
+    flag_own_side(y, p)
+    evaluate(t, y, p, numba.carray(out_ptr, n), numba.carray(out_ptr, (1, 1)), False)
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def jacobian_stepped(t, y_ptr, p_ptr, out_ptr, n):
+    """:data:`jacobian` with each evaluation's flags its own state's: the tangent of the stepped map wherever no
+    stage lies on a surface (there the map is not differentiable)."""
+    y = numba.carray(y_ptr, n)
+    p = numba.carray(p_ptr, _length(p_ptr))
+    flag_own_side(y, p)
+    evaluate(t, y, p, np.empty(n), numba.carray(out_ptr, (n, n)), True)
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def kinks_unlocated(t, y_ptr, p_ptr, out_ptr, n):
+    """Every surface read as lying on its flagged side (+1 where flagged, else -1): no crossing to locate."""
+    p = numba.carray(p_ptr, _length(p_ptr))
+    m = int(p[0])
+    out = numba.carray(out_ptr, max(m, 1))
+    for i in range(m):
+        out[i] = 1.0 if p[1 + i] > 0.5 else -1.0

@@ -25,7 +25,8 @@ from wagon.parameters import load_preset
 def test_the_cooperrider_bogie_hunts_below_its_linear_critical_speed():
     params = load_preset("cooperrider")
     model = build_model(params, "bogie", kinematics="exact")
-    result = critical_speeds(model, np.linspace(20.0, 100.0, 81), model.layout)
+    check = 170.0 / 3.6
+    result = critical_speeds(model, np.linspace(20.0, 100.0, 81), model.layout, HuntingSettings(check_speeds=(check,)))
     assert result.status.ok, result.message
     v_l, v_nl = result.linear_critical_speed, result.nonlinear_critical_speed
     # the Hopf point lies in the bracket the root locus found, the locus changes sign there
@@ -60,6 +61,13 @@ def test_the_cooperrider_bogie_hunts_below_its_linear_critical_speed():
     portrait = np.asarray(result.portrait_y)
     assert portrait.shape == (200, 12) and np.max(np.abs(portrait[:, 0])) > clearance
     np.testing.assert_allclose(portrait[-1], portrait[0], rtol=0, atol=1e-8)
+    # the check cycle, located and stepped across the kinks (an engine's integrator): the same cycle to the period's
+    # 1e-8, the stepped one's trivial multiplier off 1 by the kinks' first order (measured 7.6e-4 against 7e-11)
+    (located,), (stepped,) = result.check_cycles, result.unlocated_check_cycles
+    assert located.converged and stepped.converged and located.speed == stepped.speed == check
+    assert located.monodromy_method == "tangent" and stepped.monodromy_method == "fd-central"
+    assert abs(stepped.period_s - located.period_s) <= 1e-7 * located.period_s
+    assert located.trivial_error < 1e-8 < 1e-5 < stepped.trivial_error
 
 
 def test_a_speed_range_without_a_hopf_point_is_a_status():
@@ -69,6 +77,28 @@ def test_a_speed_range_without_a_hopf_point_is_a_status():
     assert not result.status.ok and result.message.startswith("no Hopf point in 10-30 m/s")
     assert result.hopf is None and np.isnan(result.linear_critical_speed)
     assert np.all(np.asarray(result.root_locus.max_real) < 0.0)
+
+
+def test_check_cycles_compare_by_the_same_integrator():
+    """An engine without event location meets the reference's check cycles stepped across the kinks; two results
+    by the same integrator meet their own; a located test against an unlocated baseline uses the test's stepped
+    ones (docs/analyses.md §11.4)."""
+    import dataclasses
+
+    from comparison.study.metrics import _same_integrator_checks
+
+    model = build_model(load_preset("cooperrider"), "bogie")
+    none = critical_speeds(model, np.linspace(10.0, 30.0, 5), model.layout,
+                           HuntingSettings(n_points=2, ramp_decelerations=(0.5,)))
+    assert none.kinks_located  # the reference locates its kinks
+    reference = dataclasses.replace(none, check_cycles=("located",), unlocated_check_cycles=("stepped",))
+    engine = dataclasses.replace(none, kinks_located=False, check_cycles=("engine",), unlocated_check_cycles=())
+    assert reference.check_cycles_by(True) == ("located",) and reference.check_cycles_by(False) == ("stepped",)
+    assert engine.check_cycles_by(False) == ("engine",) and engine.check_cycles_by(True) is None
+    assert _same_integrator_checks(engine, reference) == (("engine",), ("stepped",), False)
+    assert _same_integrator_checks(reference, engine) == (("stepped",), ("engine",), False)
+    assert _same_integrator_checks(reference, reference) == (("located",), ("located",), True)
+    assert _same_integrator_checks(engine, engine) == (("engine",), ("engine",), False)
 
 
 def test_the_supercritical_wheelset_has_v_nl_at_v_l(tmp_path, capsys):

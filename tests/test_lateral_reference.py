@@ -2,7 +2,8 @@
 
 - linearised, the small-angle (paper) kinematics is exactly the textbook model of docs/model.md §7.6;
 - the exact Jacobian and tangent flow against finite differences, across the flange's kinks;
-- RK4 keeps order 4 through flange contact (the kinks are located, docs/analyses.md §11.4);
+- RK4 keeps order 4 through flange contact (the kinks are located, docs/analyses.md §11.4); stepping across them
+  (``solver.method = "rk4-stepped"``, an engine's integrator) is RK4 on the kinked field, stage by stage;
 - Klingel's kinematic wavelength of a free wheelset with rigid-rolling creep coefficients;
 - the linear wheelset's critical speed against the Routh-Hurwitz boundary of its characteristic quartic
   (Wickens' closed-form route), computed symbolically;
@@ -155,6 +156,41 @@ def test_rk4_keeps_order_four_through_flange_contact(cooperrider):
     assert 3.7 <= order <= 4.3, (errors, order)
 
 
+def _rk4_step_of_the_kinked_field(model, y, speed, h):
+    """One classical RK4 step, each stage's field evaluated on its own state's side of the kinks (``vector_field``
+    flags its state's side): what an integrator without event location computes, written out."""
+    k1 = model.vector_field(y, speed)
+    k2 = model.vector_field(y + 0.5 * h * k1, speed)
+    k3 = model.vector_field(y + 0.5 * h * k2, speed)
+    k4 = model.vector_field(y + h * k3, speed)
+    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def test_stepping_across_the_kinks_is_rk4_on_the_kinked_field(cooperrider):
+    """A step from just beyond the clearance into the band straddles the kink: stepped, it is the written-out RK4
+    step of the kinked field to round-off (measured 0-2e-17), located it is not (split at the crossing, 1e-7 of a
+    0.1 m/s state); a run that crosses no kink is the same bit for bit either way."""
+    located = build_model(cooperrider, "bogie", kinematics="exact")
+    stepped = located.stepping_across_kinks()
+    assert located.locates_kinks and not stepped.locates_kinks
+    assert stepped.solver.method == "rk4-stepped" and stepped.step_s == located.step_s
+    h, speed, delta = located.step_s, 40.0, cooperrider.lateral.flange_clearance_m
+    for fraction in (0.1, 0.5, 0.9):
+        y0 = np.zeros(12)
+        y0[0], y0[6] = delta + fraction * h * 0.1, -0.1
+        expected = _rk4_step_of_the_kinked_field(located, y0, speed, h)
+        assert expected[0] < delta  # the step ends inside the band
+        got = stepped.flow(y0[None], 0.0, h, speed).y[0]
+        assert np.max(np.abs(got - expected)) <= 1e-15 * np.max(np.abs(expected))
+        assert np.max(np.abs(located.flow(y0[None], 0.0, h, speed).y[0] - expected)) > 1e-9
+        tangent = stepped.flow_tangent(y0, 0.0, h, speed, np.eye(12))
+        assert tangent.status.ok and np.max(np.abs(tangent.y - got)) <= 1e-15 * np.max(np.abs(got))
+    y0 = np.zeros(12)
+    y0[0] = 1e-3
+    t_eval = np.linspace(0.0, 1.0, 101)
+    np.testing.assert_array_equal(stepped.simulate(y0, t_eval, speed).y, located.simulate(y0, t_eval, speed).y)
+
+
 def test_free_wheelset_has_klingels_wavelength(cooperrider):
     """No suspension and creep coefficients large enough for rolling without slip: the kinematic oscillation's
     wavelength ``V / f`` is Klingel's ``2 pi sqrt(l r0 / lambda)`` (Klingel 1883)."""
@@ -253,7 +289,7 @@ def test_bad_input_is_refused_by_name(cooperrider):
     with pytest.raises(ValueError, match="^speed: "):
         model.simulate(np.zeros(4), np.array([0.0, 1.0]), 250.0)
     assert model.vector_field(np.zeros(4), 199.0).shape == (4,)  # lateral kinds run to 200 m/s
-    with pytest.raises(ValueError, match="^solver.method: "):
+    with pytest.raises(ValueError, match="^solver.method: the reference's lateral kinds support rk4 or rk4-stepped"):
         build_model(cooperrider, "bogie", solver=SolverSettings(method="dop853"))
     with pytest.raises(ValueError, match=r"^lateral\.wheel_load_n: expected a positive number"):
         cooperrider.replace({"lateral.wheel_load_n": -1.0})

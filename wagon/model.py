@@ -489,6 +489,22 @@ class JacobianModel(AutonomousModel, Protocol):
     def vector_field_jacobian(self, y: np.ndarray, speed_m_s: float) -> np.ndarray: ...
 
 
+@runtime_checkable
+class KinkLocatingModel(AutonomousModel, Protocol):
+    """An autonomous model whose integrator locates the kinks of its vector field (docs/analyses.md §11.4) and can
+    also step across them.
+
+    ``locates_kinks`` says which this instance does; ``stepping_across_kinks()`` is the same model integrated by the
+    same fixed-step method with every stage evaluated on its own state's side of each kink and no step split: what
+    an engine without event location integrates, so that the two compare by the same integrator.
+    """
+
+    @property
+    def locates_kinks(self) -> bool: ...
+
+    def stepping_across_kinks(self) -> AutonomousModel: ...
+
+
 #: Speeds the study accepts [km/h], in the command line and the Python API alike. The cost of every analysis
 #: grows as the forcing period T = d / V (its steps per period at the fixed 1e-4 s step): at 1 km/h, T = 38.9 s
 #: for the paper's d = 10.8 m, 389 000 steps per period, so the default Lyapunov run (1200 periods) takes minutes,

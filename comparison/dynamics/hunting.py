@@ -15,7 +15,9 @@ kinds, docs/model.md §7), the sequence a railway dynamicist runs by hand:
    is one, so that every engine's is at the same speed, else the branch's nearest ``V_L + ramp_start_above``;
 6. the cycles at the settings' check speeds, shot from the branch's nearest stable cycle with central-difference
    or tangent monodromies: fixed speeds at which two engines' cycles, periods and Floquet multipliers compare
-   point by point (their branches' points lie at speeds of their own).
+   point by point (their branches' points lie at speeds of their own); on a model that locates its kinks
+   (:class:`wagon.model.KinkLocatingModel`), the same cycles again by its integrator stepping across them, with
+   central-difference monodromies: the cycles an engine without event location computes (docs/analyses.md §11.4).
 
 Everything is SI (speeds in m/s); the command line (``wagon-study hunting``) converts at its edge.
 """
@@ -48,7 +50,7 @@ from comparison.dynamics.autonomous import (
 )
 from comparison.dynamics.results import AnalysisResult
 from wagon.layout import Layout
-from wagon.model import AutonomousModel, Status
+from wagon.model import AutonomousModel, KinkLocatingModel, Status
 
 
 @dataclass(frozen=True)
@@ -184,6 +186,11 @@ class CriticalSpeeds(AnalysisResult):
         branch).
     status : Status
     message : str
+    kinks_located : bool
+        Whether the model's integrator located the flange's kinks (:class:`wagon.model.KinkLocatingModel`).
+    unlocated_check_cycles : tuple of CycleResult
+        Where it did: each check cycle again by the same integrator stepping across the kinks, shot from the
+        located cycle with :data:`UNLOCATED_MONODROMY` (empty otherwise).
     """
 
     result_type: ClassVar[str] = "critical_speeds"
@@ -205,6 +212,15 @@ class CriticalSpeeds(AnalysisResult):
     check_cycles: tuple[CycleResult, ...]
     status: Status
     message: str = ""
+    kinks_located: bool = False
+    unlocated_check_cycles: tuple[CycleResult, ...] = ()
+
+    def check_cycles_by(self, kinks_located: bool) -> tuple[CycleResult, ...] | None:
+        """The check cycles by an integrator that locates the kinks (True) or steps across them (False); None
+        where this result has none by that integrator."""
+        if kinks_located == self.kinks_located:
+            return self.check_cycles
+        return self.unlocated_check_cycles if self.kinks_located and not kinks_located else None
 
 
 def flange_watch(layout: Layout) -> tuple[int, float]:
@@ -237,6 +253,7 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
     if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0.0):
         raise ValueError("speeds: expected at least two increasing speeds [m/s]")
     watch, clearance = flange_watch(layout)
+    located = isinstance(model, KinkLocatingModel) and model.locates_kinks
     locus = root_locus(model, speeds)
     nan = math.nan
     i = _first_crossing(locus)
@@ -244,15 +261,15 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
         return CriticalSpeeds(locus, None, None, nan, nan, False, nan, (), (), (), nan, *_no_portrait(model), (),
                               Status.SOLVER_FAILURE,
                               f"no Hopf point in {speeds[0]:.6g}-{speeds[-1]:.6g} m/s: the largest real part of the "
-                              "centred motion's eigenvalues does not turn positive there")
+                              "centred motion's eigenvalues does not turn positive there", located)
     hopf = hopf_point(model, float(speeds[i]), float(speeds[i + 1]))
     if not hopf.status.ok:
         return CriticalSpeeds(locus, hopf, None, nan, nan, False, nan, (), (), (), nan, *_no_portrait(model), (),
-                              hopf.status, hopf.message)
+                              hopf.status, hopf.message, located)
     start = cycle_from_hopf(model, hopf, cfg.hopf_amplitude, monodromy=cfg.monodromy)
     if not start.status.ok:
         return CriticalSpeeds(locus, hopf, None, hopf.speed, nan, False, nan, (), (), (), nan, *_no_portrait(model), (),
-                              start.status, f"first cycle of the Hopf branch: {start.message}")
+                              start.status, f"first cycle of the Hopf branch: {start.message}", located)
     branch = continue_cycles(model, start, ds=cfg.ds, n_points=cfg.n_points, v_min=float(speeds[0]),
                              v_max=float(speeds[-1]), hopf=hopf, state_scale=cfg.state_scale,
                              speed_scale=cfg.speed_scale, monodromy=cfg.monodromy)
@@ -285,8 +302,10 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
                          cfg.portrait_samples)
     if not portrait[3].ok and status.ok:
         status, message = portrait[3], f"phase portrait: {portrait[4]}"
+    unlocated = _unlocated_cycles(model, checks) if located else ()
     return CriticalSpeeds(locus, hopf, branch, float(hopf.speed), float(v_nl), subcritical, fold_error, tuple(ramps),
-                          attractors, exponents, portrait[0], portrait[1], portrait[2], checks, status, message)
+                          attractors, exponents, portrait[0], portrait[1], portrait[2], checks, status, message,
+                          located, unlocated)
 
 
 def _check_cycles(model: AutonomousModel, branch: CycleBranch, cfg: HuntingSettings) -> tuple[CycleResult, ...]:
@@ -299,6 +318,19 @@ def _check_cycles(model: AutonomousModel, branch: CycleBranch, cfg: HuntingSetti
         guess = min(stable, key=lambda c: abs(c.speed - v))
         out.append(shoot_cycle(model, v, guess.state, guess.period_s, monodromy=cfg.check_monodromy))
     return tuple(out)
+
+
+#: The monodromy of the check cycles stepped across the kinks: central differences, the method of the engines without
+#: an exact tangent, so that such an engine and the stepped reference differ by engine error alone.
+UNLOCATED_MONODROMY = "fd-central"
+
+
+def _unlocated_cycles(model: KinkLocatingModel, checks: tuple[CycleResult, ...]) -> tuple[CycleResult, ...]:
+    """Each check cycle again by ``model`` stepping across its kinks, from the located cycle's state and period
+    (a failed located one is kept as it is: there is nothing to start from)."""
+    stepped = model.stepping_across_kinks()
+    return tuple(shoot_cycle(stepped, c.speed, c.state, c.period_s, monodromy=UNLOCATED_MONODROMY) if c.converged
+                 else c for c in checks)
 
 
 def _no_portrait(model: AutonomousModel) -> tuple[np.ndarray, np.ndarray]:

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from comparison.dynamics.autonomous import CycleResult
 from comparison.dynamics.criteria import RideCriteria
 from comparison.dynamics.hunting import CriticalSpeeds
 from comparison.dynamics.invariants import (
@@ -50,7 +51,7 @@ from comparison.dynamics.lyapunov import mle_from_orbit
 from comparison.dynamics.orbits import match_multipliers
 from comparison.dynamics.regimes import brute_force_ranges, classify_brute_force, peak_to_peak
 from comparison.dynamics.results import BruteForceResult, LyapunovResult, OrbitResult, RegimeResult
-from comparison.pipeline.registry import engine_spec
+from comparison.pipeline.registry import EngineTolerances, engine_spec
 from comparison.pipeline.runners import BruteForcePoint, FdStepResult, OrbitPoint, RideResult, StaticModesResult
 from comparison.pipeline.store import ResultStore
 from comparison.study.config import (
@@ -304,6 +305,8 @@ def compute_metrics(plan: StudyPlan, store: ResultStore) -> list[Metric]:
                 out += one(plan, store, case.name, model, comp.name, comp.test, comp.baseline)
             if plan.select(case=case.name, model=model, variant=REF_EXACT, role="orbit_fd"):
                 out += _fd_method_metrics(plan, store, case.name, model)
+            if model in LATERAL_KINDS:
+                out += _kink_method_metrics(plan, store, case.name, model)
             out += _prediction_metrics(plan, store, case.name, model)
         if case.name in c.cases_of_kind(FULL_KIND):
             out += _reduction_metrics(plan, store, case.name)
@@ -348,8 +351,11 @@ def _hunting_metrics(
     add("criticality of the Hopf point (0: the same)", float(a.subcritical != b.subcritical),
         f"{'sub' if a.subcritical else 'super'}critical against {'sub' if b.subcritical else 'super'}critical",
         tolerance=0.5)
-    checks_b = {round(c.speed, 9): c for c in b.check_cycles}
-    for ca in a.check_cycles:
+    # each check cycle against the baseline's by the same integrator: an engine without event location against the
+    # reference stepping across the kinks as it does, so that the difference is engine error (docs/analyses.md §11.4)
+    checks_a, checks_b, located = _same_integrator_checks(a, b)
+    checks_b = {round(c.speed, 9): c for c in checks_b}
+    for ca in checks_a:
         cb = checks_b.get(round(ca.speed, 9))
         at = f" at {kmh(ca.speed)}"
         if cb is None or not (ca.converged and cb.converged):
@@ -363,9 +369,11 @@ def _hunting_metrics(
             tolerance_of(comparison, "orbit"), "of range")
         add(f"max |d mu| (hunting cycle{at}, nontrivial, matched)",
             match_multipliers(ca.nontrivial_multipliers, cb.nontrivial_multipliers),
-            f"{ca.monodromy_method} against {cb.monodromy_method}; trivial multipliers off 1 by "
-            f"{ca.trivial_error:.2g} and {cb.trivial_error:.2g} (a monodromy's own accuracy: an integrator that "
-            "steps across the flange's kinks is first-order there, docs/analyses.md §11.4)",
+            f"{ca.monodromy_method} against {cb.monodromy_method}, both {'locating' if located else 'stepping across'}"
+            f" the kinks; "
+            f"trivial multipliers off 1 by {ca.trivial_error:.2g} and {cb.trivial_error:.2g} (a monodromy's own "
+            "accuracy: an integrator that steps across the flange's kinks is first-order there, docs/analyses.md "
+            "§11.4)",
             tolerance_of(comparison, "floquet"), "-")
     ramps_b = {r.deceleration: r for r in b.ramps}
     for ra in a.ramps:
@@ -373,6 +381,52 @@ def _hunting_metrics(
         value = relative(ra.critical_speed, rb.critical_speed) if rb is not None else math.nan
         add(f"|dV_ramp| / V_ramp (ramp at {ra.deceleration:g} m/s^2)", value,
             f"{kmh(ra.critical_speed)} against {kmh(rb.critical_speed) if rb is not None else 'none'}")
+    return rows
+
+
+def _same_integrator_checks(a: CriticalSpeeds, b: CriticalSpeeds
+                            ) -> tuple[tuple[CycleResult, ...], tuple[CycleResult, ...], bool]:
+    """Two hunting results' check cycles by the same integrator, and whether it locates the kinks: the test's own
+    against the baseline's by the test's integrator where the baseline has them, else the baseline's own against
+    the test's by the baseline's (none where neither has the other's)."""
+    checks_b = b.check_cycles_by(a.kinks_located)
+    if checks_b is not None:
+        return a.check_cycles, checks_b, a.kinks_located
+    return a.check_cycles_by(b.kinks_located) or (), b.check_cycles, b.kinks_located
+
+
+def _kink_method_metrics(plan: StudyPlan, store: ResultStore, case: str, model: str) -> list[Metric]:
+    """What stepping across the flange's kinks costs the check cycles: reference/exact's RK4 without event location
+    (an engine's integrator) against the same RK4 locating them, at the same step (docs/analyses.md §11.4).
+
+    The bound is what the study asks of an engine (:class:`comparison.pipeline.registry.EngineTolerances`'
+    defaults): a FAIL says that an integrator without event location does not resolve these cycles to an engine's
+    accuracy at the study's step, whatever the engine.
+    """
+    r = ok_result(store, (plan.select(case=case, model=model, variant=REF_EXACT, role="hunting") or [None])[0],
+                  CriticalSpeeds)
+    if r is None or not r.kinks_located:
+        return []
+    limits = EngineTolerances()
+    rows = []
+    located = {round(c.speed, 9): c for c in r.check_cycles}
+    for cs in r.unlocated_check_cycles:
+        cl = located.get(round(cs.speed, 9))
+        ok = cl is not None and cl.converged and cs.converged
+        at = f"{m_s_to_kmh(cs.speed):.6g} km/h"
+        for family, name, value, tol in (
+            ("orbit", f"|dT| / T (hunting cycle at {at}, stepped vs located kinks)",
+             abs(cs.period_s - cl.period_s) / cl.period_s if ok else math.nan, limits.orbit),
+            ("floquet", f"max |d mu| (hunting cycle at {at}, nontrivial, stepped vs located kinks)",
+             match_multipliers(cs.nontrivial_multipliers, cl.nontrivial_multipliers) if ok else math.nan,
+             limits.floquet),
+        ):
+            detail = (f"reference/exact RK4 at the same step, {cs.monodromy_method} stepping across against "
+                      f"{cl.monodromy_method} locating; trivial multipliers off 1 by {cs.trivial_error:.2g} and "
+                      f"{cl.trivial_error:.2g}") if ok else "a check cycle missing or not converged"
+            rows.append(Metric(case, model, "method", family, name, math.nan, float(value), tol, "-",
+                               verdict_of(value, tol, "method"), detail, "reference/exact (kinks stepped across)",
+                               "reference/exact (kinks located)"))
     return rows
 
 
@@ -553,14 +607,13 @@ def _metrics_one(
     for p in plan.select(case=case, model=model, variant=test, role="ride"):
         ra, rb = pair("ride", p.speed_kmh, RideResult)
         a, b = (r.criteria if r else None for r in (ra, rb))
-        floor_planned = [q for q in plan.select(case=case, model=model, variant=base, role="ride_floor")
-                         if math.isclose(q.speed_kmh, p.speed_kmh, abs_tol=1e-9)]
-        if not floor_planned or a is None or b is None:
+        floor = _floor_runs(plan, store, case, model, base, "ride", p.speed_kmh, RideResult)
+        if floor is None or a is None or b is None:
             _add_criteria(add, p.speed_kmh, "ride", a, b, comparison)
             continue
-        floor = [getattr(ok_result(store, q, RideResult), "criteria", None) for q in floor_planned]
+        runs = [getattr(r, "criteria", None) for r in floor]
         rows += _ride_criteria_vs_floor(case, model, comparison, test, base, p.speed_kmh, a, b,
-                                        None if any(f is None for f in floor) else [b, *floor])
+                                        None if any(r is None for r in runs) else runs)
 
     # MLE by the trajectory methods, against their uncertainties
     for role in ("lyap_tangent", "lyap_benettin"):
@@ -589,6 +642,25 @@ def _metrics_one(
     return rows
 
 
+def _floor_runs(plan: StudyPlan, store: ResultStore, case: str, model: str, base: Variant, role: str, speed: float,
+                cls) -> list | None:
+    """The runs whose spread is the motion's noise floor at ``speed``: a run of ``role`` and its runs from perturbed
+    states (``<role>_floor``), each ``cls`` or None where missing or failed; None where no floor is planned.
+
+    They are ``base``'s where it runs the floor (an engine against the reference), else reference/exact's: the
+    floor is a property of the motion (how far runs from perturbed states part), which the baseline measures once
+    for every comparison, so two engines under test are compared with the same spread as each is with the
+    reference.
+    """
+    floor_role = f"{role}_floor"
+    for variant in (base, REF_EXACT):
+        floor = [q for q in plan.select(case=case, model=model, variant=variant, role=floor_role)
+                 if math.isclose(q.speed_kmh, speed, abs_tol=1e-9)]
+        if floor:
+            return [ok_result(store, q, cls) for q in (plan.find(case, model, variant, role, speed), *floor)]
+    return None
+
+
 PERIODIC_ATTRACTOR_REASON = ("the baseline's perturbed runs did not decorrelate: the attractor is periodic at this "
                              "speed, so the engines are compared point by point (orbit, Floquet) instead")
 
@@ -608,14 +680,12 @@ def _statistics_metrics(
         v = p.speed_kmh
         a = ok_result(store, p, AttractorInvariants)
         b = ok_result(store, plan.find(case, model, base, "invariants", v), AttractorInvariants)
-        floor_planned = [q for q in plan.select(case=case, model=model, variant=base, role="invariants_floor")
-                         if math.isclose(q.speed_kmh, v, abs_tol=1e-9)]
-        floor_runs = [ok_result(store, q, AttractorInvariants) for q in floor_planned]
-        if a is None or b is None or any(r is None for r in floor_runs) or len(floor_runs) + 1 < MIN_FLOOR_RUNS:
+        runs = _floor_runs(plan, store, case, model, base, "invariants", v, AttractorInvariants) or []
+        if a is None or b is None or any(r is None for r in runs) or len(runs) < MIN_FLOOR_RUNS:
             rows.append(Metric(case, model, comparison, "statistics", "attractor invariants vs the noise floor", v,
                                math.nan, math.nan, "-", MISSING, "task missing or failed", test.label, base.label))
             continue
-        floor = noise_floor([b, *floor_runs])
+        floor = noise_floor(runs)
         la, lb = (mle_for(plan, store, case, model, x, v, roles=("lyap_benettin",)) for x in (test, base))
         both_mle = la is not None and lb is not None and la.method == lb.method == "benettin"
         cmp = compare_invariants(a, b, floor, test_mle=la if both_mle else None, baseline_mle=lb if both_mle else None)
