@@ -362,21 +362,3 @@ def test_bad_input_is_refused_by_name(exudyn, params, kind):
         exudyn.simulate(np.zeros(3), np.array([0.0, 1.0]), 40.0)
     with pytest.raises(ValueError, match="^t_eval: "):
         exudyn.simulate(y0, np.array([1.0, 0.5]), 40.0)
-
-
-def test_through_flange_contact_exudyn_is_the_reference_stepping_across_the_kinks(exudyn, reference, params, kind):
-    """The difference above is the integrator's, not Exudyn's: the reference integrating as Exudyn does (each RK
-    stage on its own state's side of the kink, no step split: ``stepping_across_kinks``) meets it to round-off
-    through the same flange contact. Measured 1e-14 of the motion (bogie, wheelset), where the located reference
-    differs by 3e-7..2e-6."""
-    speed, y1, duration = FLANGE_RUNS[kind]
-    y0 = _start(exudyn.n_dof, y1)
-    t_eval = np.linspace(0.0, duration, 201)
-    got = exudyn.simulate(y0, t_eval, speed)
-    stepped = reference.stepping_across_kinks().simulate(y0, t_eval, speed)
-    located = reference.simulate(y0, t_eval, speed)
-    scale = np.max(np.abs(stepped.y))
-    assert np.max(np.abs(located.y - stepped.y)) > 1e-9 * scale  # the run does cross a kink
-    assert np.max(np.abs(got.y - stepped.y)) <= SAME_STEP_RTOL * scale
-    forces = np.max(np.abs(stepped.contact_forces))
-    assert np.max(np.abs(got.contact_forces - stepped.contact_forces)) <= SAME_STEP_RTOL * forces

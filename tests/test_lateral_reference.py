@@ -19,10 +19,16 @@ import pytest
 import sympy as sp
 from scipy.optimize import brentq
 
+from comparison.pipeline.registry import BASELINE_ENGINE, engine_names
+from comparison.pipeline.registry import build_model as build_engine_model
 from reference_ode import build_model
 from wagon.creep import flange_force, wheelset_creep
 from wagon.model import SolverSettings
 from wagon.parameters import load_preset
+
+#: Two engines integrating the same field with the same RK4 stages differ by round-off only: measured 1e-14 of the
+#: motion over 1 s through flange contact (the engines' own lateral tests bound their same-step runs by 1e-13).
+STEPPED_RTOL = 1.0e-13
 
 
 @pytest.fixture(scope="module")
@@ -189,6 +195,29 @@ def test_stepping_across_the_kinks_is_rk4_on_the_kinked_field(cooperrider):
     y0[0] = 1e-3
     t_eval = np.linspace(0.0, 1.0, 101)
     np.testing.assert_array_equal(stepped.simulate(y0, t_eval, speed).y, located.simulate(y0, t_eval, speed).y)
+
+
+@pytest.mark.parametrize("engine", [e for e in engine_names() if e != BASELINE_ENGINE])
+@pytest.mark.parametrize(("kind", "preset"), [("wheelset", "cooperrider-wheelset"), ("bogie", "cooperrider")])
+def test_every_engine_is_the_reference_stepping_across_the_kinks(engine, kind, preset):
+    """From 12 mm (beyond the 9.1 mm clearance) at 170 km/h for 1 s the run leaves the flange through its kink,
+    where the located reference and an engine without event location part (measured 3e-7 wheelset, 2e-6 bogie, of
+    the motion); the reference integrating as the engines do (``stepping_across_kinks``) meets each to round-off,
+    its creep forces too (measured 1e-14 and below: Exudyn, MuJoCo)."""
+    params = load_preset(preset)
+    located = build_model(params, kind, kinematics="exact")
+    model = build_engine_model(engine, params, kind, kinematics="exact")
+    y0 = np.zeros(2 * model.n_dof)
+    y0[0] = 12e-3
+    t_eval = np.linspace(0.0, 1.0, 201)
+    speed = 170.0 / 3.6
+    got = model.simulate(y0, t_eval, speed)
+    stepped = located.stepping_across_kinks().simulate(y0, t_eval, speed)
+    scale = np.max(np.abs(stepped.y))
+    assert np.max(np.abs(located.simulate(y0, t_eval, speed).y - stepped.y)) > 1e-8 * scale  # a kink is crossed
+    assert np.max(np.abs(got.y - stepped.y)) <= STEPPED_RTOL * scale
+    forces = np.max(np.abs(stepped.contact_forces))
+    assert np.max(np.abs(got.contact_forces - stepped.contact_forces)) <= STEPPED_RTOL * forces
 
 
 def test_free_wheelset_has_klingels_wavelength(cooperrider):

@@ -447,21 +447,3 @@ def test_bad_input_is_refused_by_name(mj, params, kind):
         mj.simulate_ramp(y0, np.linspace(0.0, 1.0, 3), 60.0, np.nan)
     with pytest.raises(ValueError, match="^duration: "):
         mj.flow(y0[None], 0.0, -1.0, 40.0)
-
-
-def test_through_flange_contact_mujoco_is_the_reference_stepping_across_the_kinks(mj, reference, params):
-    """From 12 mm (beyond the 9.1 mm clearance) at 170 km/h for 1 s: the run leaves the flange through its kink,
-    where the located reference and MuJoCo part by 3e-7 (wheelset) and 2e-6 (bogie) of the motion; the reference
-    integrating as MuJoCo does (``stepping_across_kinks``: each stage on its own state's side, no step split) meets
-    it to round-off (measured 7e-15, 8e-16), and so do the creep forces (5e-15, 9e-16 relative)."""
-    y0 = _start(mj.n_dof, 12e-3)
-    t_eval = np.linspace(0.0, 1.0, 201)
-    speed = 170.0 / 3.6
-    got = mj.simulate(y0, t_eval, speed)
-    stepped = reference.stepping_across_kinks().simulate(y0, t_eval, speed)
-    located = reference.simulate(y0, t_eval, speed)
-    scale = np.max(np.abs(stepped.y))
-    assert np.max(np.abs(located.y - stepped.y)) > 1e-8 * scale  # the run does cross a kink
-    assert np.max(np.abs(got.y - stepped.y)) <= SAME_STEP_RTOL * scale
-    forces = np.max(np.abs(stepped.contact_forces))
-    assert np.max(np.abs(got.contact_forces - stepped.contact_forces)) <= SAME_STEP_RTOL * forces
