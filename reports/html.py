@@ -341,7 +341,8 @@ COMPARISON_ORDER = ("engine", "cross", "modelling", "method", "prediction", "red
 #: Labels of the comparisons that name no engine (comparison_label gives the engines' from the registry).
 COMPARISON_LABELS = {
     "modelling": "modelling difference (exact vs paper kinematics)",
-    "method": "FD method error (central differences vs exact tangent, reference/exact)",
+    "method": ("method error of reference/exact: central differences vs the exact tangent; stepping across the "
+               "flange's kinks vs locating them"),
     "prediction": "linear prediction from the layout vs each variant's spectrum (random track)",
     "reduction": "full 3D model on identical rails vs the half model (same engine and kinematics)",
 }
