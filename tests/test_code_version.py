@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from comparison.pipeline.tasks import code_fingerprint, computing_sources
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -122,3 +124,74 @@ def test_an_edit_of_a_sibling_engine_in_mbs_models_leaves_exudyns_key(tmp_path, 
     assert sibling == before
     assert not any(f.startswith("mbs_models/mujoco/") for f in exudyn_files)
     assert "mbs_models/exudyn/copies.py" in exudyn_files and own != before["exudyn"]
+
+
+def test_a_runner_slice_is_its_definition_and_what_it_names():
+    from comparison.pipeline.tasks import runner_slice
+
+    source = '''"""doc"""
+import math
+from comparison.dynamics import orbits as o
+from comparison.dynamics.hunting import critical_speeds
+
+LIMIT = 3
+
+
+def helper(x):
+    return o.match_multipliers(x, x) + LIMIT
+
+
+def run_a(task, seed):
+    """runner a"""
+    return helper(task)
+
+
+def run_b(task, seed):
+    from comparison.dynamics.lyapunov import mle_from_orbit
+    return critical_speeds(math.pi, mle_from_orbit)
+'''
+    fa, ma = runner_slice(source, "run_a")
+    fb, mb = runner_slice(source, "run_b")
+    assert {"comparison.dynamics", "comparison.dynamics.orbits"} <= ma and "comparison.dynamics.hunting" not in ma
+    assert {"math", "comparison.dynamics.hunting", "comparison.dynamics.lyapunov"} <= mb
+    assert "comparison.dynamics.orbits" not in mb
+    # another runner's edit, a constant it does not use, a docstring: not in the slice; its helper's constant is
+    assert runner_slice(source.replace("math.pi", "math.e"), "run_a")[0] == fa
+    assert runner_slice(source.replace('"""runner a"""', '"""reworded"""'), "run_a")[0] == fa
+    assert runner_slice(source.replace("LIMIT = 3", "LIMIT = 4"), "run_a")[0] != fa
+    assert runner_slice(source.replace("LIMIT = 3", "LIMIT = 4"), "run_b")[0] == fb
+    with pytest.raises(KeyError, match="run_c"):
+        runner_slice(source, "run_c")
+
+
+def test_an_edit_of_one_analysis_rekeys_its_tasks_only(tmp_path, monkeypatch):
+    """Editing the hunting runner, or the hunting algorithm, re-keys the hunting tasks and leaves the ride's and the
+    static state's; a runner added beside them re-keys nothing."""
+    from comparison.pipeline.analyses import ANALYSES
+
+    tasks, root = _copied_root(tmp_path, monkeypatch)
+    runners = root / "comparison" / "pipeline" / "runners.py"
+    paths = {name: ANALYSES[name].runner_path for name in ("hunting", "ride", "static_modes")}
+
+    def versions():
+        tasks.code_version.cache_clear()
+        return {name: tasks.code_version("reference", path) for name, path in paths.items()}
+
+    try:
+        before = versions()
+        _append_code(runners, "def run_new(task, seed):\n    return None")
+        added = versions()
+        text = runners.read_text(encoding="utf-8")
+        runners.write_text(text.replace("model = task.build_model()\n    return TaskOutput(critical_speeds(",
+                                        "model = task.build_model()\n    model = model\n    return TaskOutput("
+                                        "critical_speeds(", 1), encoding="utf-8")
+        runner_edit = versions()
+        _append_code(root / "comparison" / "dynamics" / "hunting.py", "EDITED = 1")
+        algorithm_edit = versions()
+    finally:
+        tasks.code_version.cache_clear()
+    assert added == before
+    assert runner_edit["hunting"] != before["hunting"]
+    assert algorithm_edit["hunting"] != runner_edit["hunting"]
+    for name in ("ride", "static_modes"):
+        assert before[name] == runner_edit[name] == algorithm_edit[name]

@@ -84,8 +84,8 @@ def test_key_does_not_change_with_an_equal_value_spelled_differently():
 def test_key_includes_the_code_version():
     task = _task()
     ident = task.identity()
-    assert ident["code_version"] == code_version(task.engine)
-    assert code_version(task.engine).startswith("0.1.0+")
+    assert ident["code_version"] == code_version(task.engine, task.runner_path)
+    assert code_version(task.engine, task.runner_path).startswith("0.1.0+")
 
 
 def test_canonical_json_sorts_keys_and_refuses_nan():
@@ -154,7 +154,7 @@ def test_put_then_get_round_trips(tmp_path):
     assert got is not None and got.ok
     assert got.result == RESULT and LogisticResult.from_dict(got.result).samples == (0.1, 0.2)
     np.testing.assert_array_equal(got.end_state, [0.2])
-    assert got.versions["code"] == code_version(task.engine)
+    assert got.versions["code"] == code_version(task.engine, task.runner_path)
 
 
 def test_crash_during_write_leaves_no_file(tmp_path, monkeypatch):

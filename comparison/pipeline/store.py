@@ -169,12 +169,13 @@ def utc_now() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds")
 
 
-def environment_versions(engine: str) -> dict[str, str]:
-    """Versions recorded with every entry of ``engine`` (provenance, not part of the key beyond ``code``)."""
+def environment_versions(engine: str, runner: str | None = None) -> dict[str, str]:
+    """Versions recorded with every entry of ``engine`` run by ``runner`` (provenance, not part of the key beyond
+    ``code``: :func:`comparison.pipeline.tasks.code_version`)."""
     import scipy  # local: only for its version string
 
     return {
-        "code": code_version(engine),
+        "code": code_version(engine, runner),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
@@ -212,7 +213,7 @@ def make_entry(
         wall_s=float(wall_s),
         started_utc=started_utc,
         finished_utc=finished_utc or utc_now(),
-        versions=environment_versions(task.engine),
+        versions=environment_versions(task.engine, task.runner_path),
     )
 
 

@@ -131,17 +131,83 @@ def _within(path: Path, sources: Sequence[str]) -> bool:
     return any(rel == s or rel.startswith(f"{s}/") for s in sources)
 
 
-def computing_files(engine: str) -> tuple[Path, ...]:
-    """The files that compute a task of ``engine``: what its runners and its engine's factory import.
+def runner_slice(source: str, function: str) -> tuple[str, set[str]]:
+    """What of a runners module ``source`` its runner ``function`` runs: a fingerprint and the modules it needs.
 
-    The closure of imports from :data:`RUNNERS_MODULE` and the factory's module, each module's parent
-    packages included (importing ``a.b.c`` runs ``a/__init__.py`` and ``a/b/__init__.py``), kept to the
-    files under :func:`computing_sources` and followed only through them. So an engine's measurement
-    scripts, another engine's package and the report never enter its key.
+    The slice is ``function``'s top-level definition and, transitively, every top-level function, class and
+    assignment it names, with the imports that bind the names it uses; module-level statements of any other kind
+    are kept in every slice (they run on import). Returns the slice's :func:`code_fingerprint`-style dump (no
+    docstrings, no line numbers) and the dotted modules it imports (its bound imports and the imports inside its
+    definitions), so that an edit of one runner re-keys that analysis's tasks only. ``KeyError`` when
+    ``function`` is not defined at the top of ``source``.
+    """
+    tree = ast.parse(source)
+    defined: dict[str, ast.stmt] = {}
+    bound: dict[str, ast.stmt] = {}
+    always: list[ast.stmt] = []
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            defined[node.name] = node
+        elif isinstance(node, ast.Assign | ast.AnnAssign | ast.AugAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for name in (n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)):
+                defined[name] = node
+        elif isinstance(node, ast.Import | ast.ImportFrom):
+            for alias in node.names:
+                bound[alias.asname or alias.name.split(".")[0]] = node
+        elif not (isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)):  # the module docstring
+            always.append(node)
+    if function not in defined:
+        raise KeyError(f"runner {function!r}: not defined at the top of its module")
+    needed: list[ast.stmt] = []
+    seen: set[str] = set()
+    todo = [function, *(n.id for node in always for n in ast.walk(node) if isinstance(n, ast.Name))]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        node = defined.get(name) or bound.get(name)
+        if node is None or any(node is other for other in needed):
+            continue
+        needed.append(node)
+        todo.extend(n.id for n in ast.walk(node) if isinstance(n, ast.Name))
+    order = {id(node): i for i, node in enumerate(tree.body)}
+    body = sorted({id(node): node for node in (*needed, *always)}.values(), key=lambda node: order[id(node)])
+    module = ast.Module(body=body, type_ignores=[])
+    modules = imported_modules(ast.unparse(module))
+    return code_fingerprint(ast.unparse(module)), modules
+
+
+def _runner_path(runner: str | None) -> tuple[str, str] | None:
+    """``(module, function)`` of a runner path ``"module:function"``, or None for the whole runners module."""
+    if runner is None:
+        return None
+    module, _, function = runner.partition(":")
+    return (module, function) if function else None
+
+
+def computing_files(engine: str, runner: str | None = None) -> tuple[Path, ...]:
+    """The files that compute a task of ``engine``: what its runner and its engine's factory import.
+
+    The closure of imports from the runner (``"module:function"``: the modules its slice of its module needs,
+    :func:`runner_slice`; None: the whole of :data:`RUNNERS_MODULE`, every analysis) and from the factory's
+    module, each module's parent packages included (importing ``a.b.c`` runs ``a/__init__.py`` and
+    ``a/b/__init__.py``), kept to the files under :func:`computing_sources` and followed only through them. So
+    an engine's measurement scripts, another engine's package, the report and the other analyses' runners never
+    enter its key. A runner's own module is not listed: its slice is hashed instead (:func:`code_version`).
     """
     sources = computing_sources()
     factory_module = engine_spec(engine).factory.split(":")[0]
-    todo = [RUNNERS_MODULE, factory_module]
+    todo = [factory_module]
+    own = _runner_path(runner)
+    own_path = _module_file(own[0]) if own else None
+    if own is not None and own_path is not None and _within(own_path, sources):
+        todo.extend(runner_slice(own_path.read_text(encoding="utf-8"), own[1])[1])
+        todo.extend(".".join(own[0].split(".")[:i]) for i in range(1, own[0].count(".") + 1))
+    else:
+        own_path = None
+        todo.append(RUNNERS_MODULE)
     seen: set[str] = set()
     files: set[Path] = set()
     while todo:
@@ -152,7 +218,7 @@ def computing_files(engine: str) -> tuple[Path, ...]:
         parts = dotted.split(".")
         todo.extend(".".join(parts[:i]) for i in range(1, len(parts)))
         path = _module_file(dotted)
-        if path is None or not _within(path, sources):
+        if path is None or not _within(path, sources) or path == own_path:
             continue
         files.add(path)
         todo.extend(imported_modules(path.read_text(encoding="utf-8")))
@@ -160,21 +226,31 @@ def computing_files(engine: str) -> tuple[Path, ...]:
 
 
 @functools.cache
-def code_version(engine: str) -> str:
-    """``"<package version>+<sha256 prefix of the code that computes engine's results>"``, once per engine.
+def code_version(engine: str, runner: str | None = None) -> str:
+    """``"<package version>+<sha256 prefix of the code that computes engine's results>"``, once per engine and
+    runner.
 
     The hash covers the relative path and the code of every file of :func:`computing_files` (through
     :func:`code_fingerprint`: its syntax tree without docstrings; comments and layout never reach the
-    tree). So a change to code that computes an engine's results invalidates that engine's stored results,
-    while a fixed comment or docstring, another engine, the study's configuration, its readers or the
-    scheduler does not.
+    tree), and, for a runner ``"module:function"`` in the computing sources, its slice of its module
+    (:func:`runner_slice`) in place of the whole module. So a change to code that computes an analysis on an
+    engine invalidates those results only, while a fixed comment or docstring, another engine, another
+    analysis's runner, the study's configuration, its readers or the scheduler does not. ``runner=None``: every
+    analysis's code (the report's provenance line).
     """
     try:
         version = importlib.metadata.version(PACKAGE)
     except importlib.metadata.PackageNotFoundError:
         version = "unknown"
     digest = hashlib.sha256()
-    for path in computing_files(engine):
+    own = _runner_path(runner)
+    own_path = _module_file(own[0]) if own else None
+    if own is not None and own_path is not None and _within(own_path, computing_sources()):
+        digest.update(f"{own_path.relative_to(ROOT).as_posix()}:{own[1]}".encode())
+        digest.update(b"\0")
+        digest.update(runner_slice(own_path.read_text(encoding="utf-8"), own[1])[0].encode())
+        digest.update(b"\0")
+    for path in computing_files(engine, runner):
         digest.update(path.relative_to(ROOT).as_posix().encode())
         digest.update(b"\0")
         digest.update(code_fingerprint(path.read_text(encoding="utf-8")).encode())
@@ -302,7 +378,7 @@ class Task:
         return canonical(
             {
                 "task_schema": TASK_SCHEMA,
-                "code_version": code_version(self.engine),
+                "code_version": code_version(self.engine, self.runner_path),
                 "engine": self.engine,
                 "model": self.model,
                 "kinematics": self.kinematics,
@@ -329,11 +405,15 @@ class Task:
         """The model this task runs on, built through the registry."""
         return build_model(self.engine, self.params, self.model, kinematics=self.kinematics, solver=self.solver)
 
+    @property
+    def runner_path(self) -> str:
+        """``"module:function"`` of the runner: the registered analysis's, or :attr:`analysis` itself."""
+        spec = _analyses().get(self.analysis)
+        return spec.runner_path if spec is not None else self.analysis
+
     def runner(self) -> Callable[[Task, np.ndarray | None], TaskOutput]:
         """Import and return the analysis runner."""
-        spec = _analyses().get(self.analysis)
-        path = spec.runner_path if spec is not None else self.analysis
-        module_name, _, func_name = path.partition(":")
+        module_name, _, func_name = self.runner_path.partition(":")
         return getattr(importlib.import_module(module_name), func_name)
 
 
