@@ -1,9 +1,10 @@
 """Compiled fixed-step RK4 for any right-hand side given as a compiled function, with kinks located exactly.
 
-The right-hand side, its Jacobian and its kink functions are numba ``cfunc`` objects of the one signature
-:data:`FIELD_SIGNATURE`, ``(t, y, p, out, n)``: time [s], the state (``n`` values), a parameter array the caller
-packs and the output (``n`` values for the right-hand side and for the kinks' values, ``n * n`` row-major for
-the Jacobian). ``p[0]`` is the number of kinks ``m`` and ``p[1 : 1 + m]`` their region flags (below); the rest
+The right-hand side, its field-and-Jacobian and its kink functions are numba ``cfunc`` objects of the one
+signature :data:`FIELD_SIGNATURE`, ``(t, y, p, out, n)``: time [s], the state (``n`` values), a parameter array the
+caller packs and the output (``n`` values for the right-hand side and for the kinks' values; ``n + n * n`` for the
+field-and-Jacobian, the field then its Jacobian row-major, one evaluation for both since the tangent needs both at
+every stage). ``p[0]`` is the number of kinks ``m`` and ``p[1 : 1 + m]`` their region flags (below); the rest
 is the system's. Passed as first-class functions, they keep the integrators here one compiled, cached code for every
 system (numba caches a function taking a ``cfunc`` by its signature; one taking a jitted function as argument is
 recompiled in every process).
@@ -88,45 +89,46 @@ def _jq(J, Q, out):
 
 
 @numba.njit(cache=True)
-def _rk4_tangent(f, jac, t, y, Q, p, h, out, Qout, w, tw):
+def _rk4_tangent(fjac, t, y, Q, p, h, out, Qout, w, tw, fj):
     """One RK4 step of the state and of its tangent vectors ``Q`` (n, m): the augmented system's RK4, which is
-    the derivative of the state's RK4 map. ``tw``: scratch, shape (6, n, max(n, m)) (Jacobian, four stages, a
-    stage's tangent)."""
+    the derivative of the state's RK4 map; every stage one evaluation of the field with its Jacobian (``fjac``
+    writes both into ``fj``, shape (n + n n,)). ``tw``: scratch, shape (6, n, max(n, m)) (four stages and a
+    stage's tangent). The state's stages are the field's, so ``out`` is :func:`_rk4`'s step to the bit."""
     n = y.size
     m = Q.shape[1]
     k1, k2, k3, k4, tmp = w[0], w[1], w[2], w[3], w[4]
-    J = tw[0, :, :n]
+    J = fj[n:].reshape((n, n))
     K1 = tw[1, :, :m]
     K2 = tw[2, :, :m]
     K3 = tw[3, :, :m]
     K4 = tw[4, :, :m]
     Qt = tw[5, :, :m]
-    f(t, y.ctypes, p.ctypes, k1.ctypes, n)
-    jac(t, y.ctypes, p.ctypes, J.ctypes, n)
+    fjac(t, y.ctypes, p.ctypes, fj.ctypes, n)
+    k1[:] = fj[:n]
     _jq(J, Q, K1)
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k1[i]
     for i in range(n):
         for j in range(m):
             Qt[i, j] = Q[i, j] + 0.5 * h * K1[i, j]
-    f(t + 0.5 * h, tmp.ctypes, p.ctypes, k2.ctypes, n)
-    jac(t + 0.5 * h, tmp.ctypes, p.ctypes, J.ctypes, n)
+    fjac(t + 0.5 * h, tmp.ctypes, p.ctypes, fj.ctypes, n)
+    k2[:] = fj[:n]
     _jq(J, Qt, K2)
     for i in range(n):
         tmp[i] = y[i] + 0.5 * h * k2[i]
     for i in range(n):
         for j in range(m):
             Qt[i, j] = Q[i, j] + 0.5 * h * K2[i, j]
-    f(t + 0.5 * h, tmp.ctypes, p.ctypes, k3.ctypes, n)
-    jac(t + 0.5 * h, tmp.ctypes, p.ctypes, J.ctypes, n)
+    fjac(t + 0.5 * h, tmp.ctypes, p.ctypes, fj.ctypes, n)
+    k3[:] = fj[:n]
     _jq(J, Qt, K3)
     for i in range(n):
         tmp[i] = y[i] + h * k3[i]
     for i in range(n):
         for j in range(m):
             Qt[i, j] = Q[i, j] + h * K3[i, j]
-    f(t + h, tmp.ctypes, p.ctypes, k4.ctypes, n)
-    jac(t + h, tmp.ctypes, p.ctypes, J.ctypes, n)
+    fjac(t + h, tmp.ctypes, p.ctypes, fj.ctypes, n)
+    k4[:] = fj[:n]
     _jq(J, Qt, K4)
     for i in range(n):
         out[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -222,22 +224,23 @@ def step(f, kink, n_kinks, t, y, p, h, out, w, g):
 
 
 @numba.njit(cache=True)
-def step_tangent(f, jac, kink, n_kinks, t, y, Q, p, h, out, Qout, w, g, tw):
-    """:func:`step` with the tangent vectors ``Q`` carried through the same pieces (``tw``: :func:`_rk4_tangent`'s
-    scratch)."""
-    cur, trial_end = w[7], w[8]
+def step_tangent(f, fjac, kink, n_kinks, t, y, Q, p, h, out, Qout, w, g, tw, fj, Qc):
+    """:func:`step` with the tangent vectors ``Q`` carried through the same pieces (``tw``, ``fj``:
+    :func:`_rk4_tangent`'s scratch; ``Qc``: the current piece's start tangent, shape of ``Q``). The whole step is
+    taken with its tangent first and kept where it crosses no kink, the common case: one pass of the field and
+    Jacobian per stage, none of the field alone."""
+    cur = w[7]
     cur[:] = y
-    Qc = Q.copy()
+    Qc[:, :] = Q
     tc = t
     left = h
     for _ in range(MAX_SPLITS):
-        _rk4(f, tc, cur, p, left, trial_end, w[0], w[1], w[2], w[3], w[4])
-        i, theta = _first_crossing(f, kink, n_kinks, tc, cur, p, left, trial_end, g, w)
+        _rk4_tangent(fjac, tc, cur, Qc, p, left, out, Qout, w, tw, fj)
+        i, theta = _first_crossing(f, kink, n_kinks, tc, cur, p, left, out, g, w)
         if i < 0:
-            _rk4_tangent(f, jac, tc, cur, Qc, p, left, out, Qout, w, tw)
             return
         if theta > 0.0:
-            _rk4_tangent(f, jac, tc, cur, Qc, p, theta, out, Qout, w, tw)
+            _rk4_tangent(fjac, tc, cur, Qc, p, theta, out, Qout, w, tw, fj)
             cur[:] = out
             Qc[:, :] = Qout
         p[1 + i] = 1.0 - p[1 + i]
@@ -247,7 +250,7 @@ def step_tangent(f, jac, kink, n_kinks, t, y, Q, p, h, out, Qout, w, g, tw):
             out[:] = cur
             Qout[:, :] = Qc
             return
-    _rk4_tangent(f, jac, tc, cur, Qc, p, left, out, Qout, w, tw)
+    _rk4_tangent(fjac, tc, cur, Qc, p, left, out, Qout, w, tw, fj)
     set_flags(kink, n_kinks, tc + left, out, p, g)
 
 
@@ -330,7 +333,7 @@ def flow_rows(f, kink, p0, y0s, t0, h, n_steps, last, out):
 
 
 @numba.njit(cache=True)
-def flow_tangent(f, jac, kink, p0, y0, Q0, t0, h, n_steps, last):
+def flow_tangent(f, fjac, kink, p0, y0, Q0, t0, h, n_steps, last):
     """The state and ``Q = dPhi/dy0 @ Q0`` after ``n_steps`` steps of ``h`` and a partial ``last`` one.
     Returns ``(y, Q, OK | BLOWUP)``."""
     n = y0.size
@@ -343,12 +346,14 @@ def flow_tangent(f, jac, kink, p0, y0, Q0, t0, h, n_steps, last):
     nxt = np.empty(n)
     Qn = np.empty_like(Q0)
     tw = np.empty((6, n, max(n, Q0.shape[1])))
+    fj = np.empty(n + n * n)
+    Qc = np.empty_like(Q0)
     set_flags(kink, n_kinks, t0, y, p, g)
     for k in range(n_steps + 1):
         hk = h if k < n_steps else last
         if hk <= 0.0:
             break
-        step_tangent(f, jac, kink, n_kinks, t0 + k * h, y, Q, p, hk, nxt, Qn, w, g, tw)
+        step_tangent(f, fjac, kink, n_kinks, t0 + k * h, y, Q, p, hk, nxt, Qn, w, g, tw, fj, Qc)
         y[:] = nxt
         Q[:, :] = Qn
         if _blown(y):

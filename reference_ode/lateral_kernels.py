@@ -300,10 +300,10 @@ def rhs(t, y_ptr, p_ptr, out_ptr, n):
 
 @numba.cfunc(FIELD_SIGNATURE, cache=True)
 def jacobian(t, y_ptr, p_ptr, out_ptr, n):
+    """The field then its Jacobian, row-major, into ``out`` (``n + n * n`` values: ``reference_ode.integrate``)."""
     y = numba.carray(y_ptr, n)
     p = numba.carray(p_ptr, _length(p_ptr))
-    out = numba.carray(out_ptr, (n, n))
-    evaluate(t, y, p, np.empty(n), out, True)
+    evaluate(t, y, p, numba.carray(out_ptr, n), numba.carray(out_ptr, n + n * n)[n:].reshape((n, n)), True)
 
 
 @numba.njit(cache=True)
@@ -368,7 +368,7 @@ def jacobian_stepped(t, y_ptr, p_ptr, out_ptr, n):
     y = numba.carray(y_ptr, n)
     p = numba.carray(p_ptr, _length(p_ptr))
     flag_own_side(y, p)
-    evaluate(t, y, p, np.empty(n), numba.carray(out_ptr, (n, n)), True)
+    evaluate(t, y, p, numba.carray(out_ptr, n), numba.carray(out_ptr, n + n * n)[n:].reshape((n, n)), True)
 
 
 @numba.cfunc(FIELD_SIGNATURE, cache=True)
