@@ -207,7 +207,7 @@ class LateralReferenceModel(WagonShape):
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
         """Each row of ``y0s`` (k, 2n) over ``duration`` independently; failed rows are NaN."""
         speed = check_lateral_speed(speed_m_s)
-        y0s = flow_inputs(y0s, duration, self.n_dof)
+        y0s = flow_inputs(y0s, t0, duration, self.n_dof)
         n_steps, last = self._grid(float(duration))
         out = np.empty_like(y0s)
         codes = integrate.flow_rows(self._rhs, self._kinks,

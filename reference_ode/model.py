@@ -416,7 +416,7 @@ class ReferenceModel(WagonShape):
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
         """Each row of ``y0s`` (k, 2n) from ``t0`` to ``t0 + duration`` independently; failed rows are NaN."""
         speed = check_speed(speed_m_s)
-        y0s = flow_inputs(y0s, duration, self.n_dof)
+        y0s = flow_inputs(y0s, t0, duration, self.n_dof)
         self._check_reach(float(t0) + float(duration), speed)
         out = np.empty_like(y0s)
         if self.solver.method == "dop853":

@@ -133,6 +133,17 @@ def test_rule_7_invalid_speed_raises_before_integrating(case):
             case.simulate(y0, np.array([0.0, 0.1]), bad)
 
 
+def test_rule_6_invalid_flow_inputs_raise_by_name(case):
+    """Every engine's ``flow`` refuses a wrong row shape, a non-finite start time and a negative or non-finite
+    duration before integrating, naming the input (one check, ``wagon.model.flow_inputs``)."""
+    y0 = case.static_equilibrium().state()
+    for rows, t0, duration, field in ((y0[None, :-1], 0.0, 0.1, "y0s"), (np.zeros((1, 2, 3)), 0.0, 0.1, "y0s"),
+                                      (y0[None, :], np.nan, 0.1, "t0"), (y0[None, :], np.inf, 0.1, "t0"),
+                                      (y0[None, :], 0.0, -0.1, "duration"), (y0[None, :], 0.0, np.nan, "duration")):
+        with pytest.raises(ValueError, match=f"^{field}: expected"):
+            case.flow(rows, t0, duration, SPEED)
+
+
 #: Sample spacing of the acceleration checks [s], and the integrator step they run with: 1e-5 s puts the
 #: integration error of the sampled velocities (RK4 at h w = 0.2 on the 325 Hz wheelset modes would leave
 #: 1e-4 of the range in their central difference, measured) far below the difference's own O(dt^2) error.

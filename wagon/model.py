@@ -653,10 +653,12 @@ def state_rows(ys: np.ndarray, n_dof: int, name: str = "ys") -> np.ndarray:
     return ys
 
 
-def flow_inputs(y0s: np.ndarray, duration: float, n_dof: int) -> np.ndarray:
-    """``y0s`` as a C-contiguous float array of shape (k, 2 n_dof); ``ValueError`` naming ``y0s`` or ``duration``
-    (a finite time >= 0 [s]) otherwise: the input check of every engine's ``flow``."""
+def flow_inputs(y0s: np.ndarray, t0: float, duration: float, n_dof: int) -> np.ndarray:
+    """``y0s`` as a C-contiguous float array of shape (k, 2 n_dof); ``ValueError`` naming ``y0s``, ``t0`` (a finite
+    time [s]) or ``duration`` (a finite time >= 0 [s]) otherwise: the input check of every engine's ``flow``."""
     y0s = state_rows(y0s, n_dof, "y0s")
+    if not np.isfinite(t0):
+        raise ValueError(f"t0: expected a finite time [s], got {t0!r}")
     if not (duration >= 0.0 and np.isfinite(duration)):
         raise ValueError(f"duration: expected a finite time >= 0 [s], got {duration!r}")
     return y0s

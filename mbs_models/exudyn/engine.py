@@ -42,6 +42,7 @@ from wagon.model import (
     check_speed,
     check_static_equilibrium,
     dof_names,
+    flow_inputs,
     simulation_times,
     steps_per_period,
 )
@@ -354,11 +355,7 @@ class ExudynModel(WagonShape):
         ``dopri5`` they share the adaptive step).
         """
         speed = check_speed(speed_m_s)
-        y0s = np.asarray(y0s, dtype=float)
-        if y0s.ndim != 2 or y0s.shape[1] != 2 * self.n_dof or y0s.shape[0] < 1:
-            raise ValueError(f"y0s: expected shape (k, {2 * self.n_dof}), got {y0s.shape}")
-        if not (np.isfinite(duration) and duration >= 0.0 and np.isfinite(t0)):
-            raise ValueError(f"duration/t0: expected finite t0 and duration >= 0, got {t0!r}, {duration!r}")
+        y0s = flow_inputs(y0s, t0, duration, self.n_dof)
         self._check_reach(float(t0 + duration), speed)
         status, message = check_finite_state(y0s)
         if not status.ok or duration == 0.0:

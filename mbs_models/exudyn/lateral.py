@@ -85,6 +85,7 @@ from wagon.model import (
     WagonShape,
     check_finite_state,
     check_lateral_speed,
+    flow_inputs,
     kmh_to_m_s,
     ramp_inputs,
     richardson_jacobian,
@@ -595,11 +596,7 @@ class ExudynLateralModel(WagonShape):
         """Each row of ``y0s`` (k, 2 n_dof) from ``t0`` over ``duration`` (rule 6): the rows are independent copies
         in one Exudyn system, integrated together (no item couples them); a row that blows up is NaN."""
         speed = check_lateral_speed(speed_m_s)
-        y0s = np.asarray(y0s, dtype=float)
-        if y0s.ndim != 2 or y0s.shape[1] != 2 * self.n_dof or y0s.shape[0] < 1:
-            raise ValueError(f"y0s: expected shape (k, {2 * self.n_dof}), got {y0s.shape}")
-        if not (np.isfinite(duration) and duration >= 0.0 and np.isfinite(t0)):
-            raise ValueError(f"duration/t0: expected finite t0 and duration >= 0, got {t0!r}, {duration!r}")
+        y0s = flow_inputs(y0s, t0, duration, self.n_dof)
         status, message = check_finite_state(y0s)
         if not status.ok or duration == 0.0:
             return FlowResult(y=y0s.copy(), status=status, message=message)

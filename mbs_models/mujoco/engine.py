@@ -316,9 +316,7 @@ class MujocoModel(WagonShape):
         last step is a partial one when ``duration`` is not a whole number of steps.
         """
         speed = check_speed(speed_m_s)
-        y0s = flow_inputs(y0s, duration, self.n_dof)
-        if not np.isfinite(t0):
-            raise ValueError(f"t0: expected a finite time [s], got {t0!r}")
+        y0s = flow_inputs(y0s, t0, duration, self.n_dof)
         self._check_reach(float(t0 + duration), speed)
         status, message = check_finite_state(y0s)
         if not status.ok or duration == 0.0:

@@ -340,9 +340,7 @@ class MujocoLateralModel(WagonShape):
         one ``MjData``, each from its own state, the last step a partial one when ``duration`` is off the grid
         (rule A3); a row that blows up (non-finite or beyond :data:`wagon.model.BLOWUP_BOUND`) is NaN."""
         speed = check_lateral_speed(speed_m_s)
-        y0s = flow_inputs(y0s, duration, self.n_dof)
-        if not np.isfinite(t0):
-            raise ValueError(f"t0: expected a finite time [s], got {t0!r}")
+        y0s = flow_inputs(y0s, t0, duration, self.n_dof)
         status, message = check_finite_state(y0s)
         if not status.ok or duration == 0.0:
             return FlowResult(y=y0s.copy(), status=status, message=message)
