@@ -88,6 +88,27 @@ def _jq(J, Q, out):
                     out[i, j] += a * Q[k, j]
 
 
+@numba.njit(cache=True, inline="always")
+def _tangent_stage(fjac, t, y, Q, p, c, k_in, K_in, k_out, K_out, tmp, Qt, fj):
+    """One RK stage of the state and its tangent: the field ``k_out`` and ``K_out = J Qt`` at ``tmp = y + c k_in``,
+    ``Qt = Q + c K_in`` (``c = 0``: at ``y, Q`` themselves), from one call of ``fjac`` into ``fj`` (n + n n)."""
+    n = y.size
+    m = Q.shape[1]
+    if c == 0.0:
+        fjac(t, y.ctypes, p.ctypes, fj.ctypes, n)
+        k_out[:] = fj[:n]
+        _jq(fj[n:].reshape((n, n)), Q, K_out)
+        return
+    for i in range(n):
+        tmp[i] = y[i] + c * k_in[i]
+    for i in range(n):
+        for j in range(m):
+            Qt[i, j] = Q[i, j] + c * K_in[i, j]
+    fjac(t, tmp.ctypes, p.ctypes, fj.ctypes, n)
+    k_out[:] = fj[:n]
+    _jq(fj[n:].reshape((n, n)), Qt, K_out)
+
+
 @numba.njit(cache=True)
 def _rk4_tangent(fjac, t, y, Q, p, h, out, Qout, w, tw, fj):
     """One RK4 step of the state and of its tangent vectors ``Q`` (n, m): the augmented system's RK4, which is
@@ -97,39 +118,11 @@ def _rk4_tangent(fjac, t, y, Q, p, h, out, Qout, w, tw, fj):
     n = y.size
     m = Q.shape[1]
     k1, k2, k3, k4, tmp = w[0], w[1], w[2], w[3], w[4]
-    J = fj[n:].reshape((n, n))
-    K1 = tw[1, :, :m]
-    K2 = tw[2, :, :m]
-    K3 = tw[3, :, :m]
-    K4 = tw[4, :, :m]
-    Qt = tw[5, :, :m]
-    fjac(t, y.ctypes, p.ctypes, fj.ctypes, n)
-    k1[:] = fj[:n]
-    _jq(J, Q, K1)
-    for i in range(n):
-        tmp[i] = y[i] + 0.5 * h * k1[i]
-    for i in range(n):
-        for j in range(m):
-            Qt[i, j] = Q[i, j] + 0.5 * h * K1[i, j]
-    fjac(t + 0.5 * h, tmp.ctypes, p.ctypes, fj.ctypes, n)
-    k2[:] = fj[:n]
-    _jq(J, Qt, K2)
-    for i in range(n):
-        tmp[i] = y[i] + 0.5 * h * k2[i]
-    for i in range(n):
-        for j in range(m):
-            Qt[i, j] = Q[i, j] + 0.5 * h * K2[i, j]
-    fjac(t + 0.5 * h, tmp.ctypes, p.ctypes, fj.ctypes, n)
-    k3[:] = fj[:n]
-    _jq(J, Qt, K3)
-    for i in range(n):
-        tmp[i] = y[i] + h * k3[i]
-    for i in range(n):
-        for j in range(m):
-            Qt[i, j] = Q[i, j] + h * K3[i, j]
-    fjac(t + h, tmp.ctypes, p.ctypes, fj.ctypes, n)
-    k4[:] = fj[:n]
-    _jq(J, Qt, K4)
+    K1, K2, K3, K4, Qt = tw[1, :, :m], tw[2, :, :m], tw[3, :, :m], tw[4, :, :m], tw[5, :, :m]
+    _tangent_stage(fjac, t, y, Q, p, 0.0, k1, K1, k1, K1, tmp, Qt, fj)
+    _tangent_stage(fjac, t + 0.5 * h, y, Q, p, 0.5 * h, k1, K1, k2, K2, tmp, Qt, fj)
+    _tangent_stage(fjac, t + 0.5 * h, y, Q, p, 0.5 * h, k2, K2, k3, K3, tmp, Qt, fj)
+    _tangent_stage(fjac, t + h, y, Q, p, h, k3, K3, k4, K4, tmp, Qt, fj)
     for i in range(n):
         out[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     for i in range(n):
