@@ -172,6 +172,10 @@ def hunting_body(plan: StudyPlan, store: ResultStore, metrics: list[Metric], add
                 + td(html.escape(m.detail)) for m in metrics if m.case == case and m.model == model]
         if rows:
             body += table(["comparison", "metric", "value", "tolerance", "verdict", "detail"], rows,
-                          caption="Critical-speed metrics: each engine against reference/exact, and the small-angle "
-                                  "kinematics against the exact one (modelling).")
+                          caption="Critical-speed metrics: each engine against reference/exact (its check cycles "
+                                  "against the reference's by the engines' integrator, stepping across the "
+                                  "flange's kinks), the engines against each other (cross), the small-angle "
+                                  "kinematics against the exact one (modelling), and reference/exact stepping "
+                                  "across the kinks against locating them (method: what an integrator without "
+                                  "event location costs these cycles, docs/analyses.md §11.4).")
     return body
