@@ -197,6 +197,19 @@ def test_floor_refuses_too_few_runs_and_mismatched_inputs(synthetic_floor):
         compare_invariants(runs[1], runs[2], noise_floor(runs))
 
 
+def test_two_runs_beside_the_floor_are_measured_as_its_own_pairs_are(synthetic_floor):
+    """Two engines under test meet in the reference's floor: runs 1 and 2, compared in the floor's scales, differ by
+    exactly the floor's own (1, 2) pair (energy distance, contact-loss fraction, extent)."""
+    runs, *_ = synthetic_floor
+    floor = noise_floor(runs)
+    pair = int(np.flatnonzero((floor.pair_first == 1) & (floor.pair_second == 2))[0])
+    cmp = compare_invariants(runs[1], runs[2], floor, baseline_is_floor_run=False)
+    values = {v.invariant: v.value for v in cmp.verdicts}
+    assert values["poincare_energy_distance"] == pytest.approx(floor.poincare_energy_distance[pair], rel=1e-12)
+    assert values["contact_loss_fraction"] == pytest.approx(floor.contact_loss_fraction[pair], rel=1e-12, abs=0.0)
+    assert values["extent"] == pytest.approx(floor.extent[pair], rel=1e-12)
+
+
 def test_a_failed_run_makes_the_floor_and_the_comparison_fail_with_its_message(synthetic_floor):
     runs, *_ = synthetic_floor
     failed = dataclasses.replace(

@@ -272,10 +272,10 @@ def test_two_engines_under_test_share_the_references_noise_floor(monkeypatch):
 
     store = {t: f"{t.variant.engine} {t.role} #{i}" for i, t in enumerate(tasks)}
     monkeypatch.setattr(mt, "ok_result", lambda store_, planned, cls: store_.get(planned))
-    expected = ["reference ride #0", "reference ride_floor #1", "reference ride_floor #2"]
+    expected = (REF_EXACT, ["reference ride #0", "reference ride_floor #1", "reference ride_floor #2"])
     assert mt._floor_runs(Plan(), store, "c", "quarter", REF_EXACT, "ride", 100.0, object) == expected
     assert mt._floor_runs(Plan(), store, "c", "quarter", mujoco, "ride", 100.0, object) == expected  # cross
     assert mt._floor_runs(Plan(), store, "c", "quarter", mujoco, "invariants", 100.0, object) is None
     # a floor run missing from the store is None in its place: the caller reports the comparison MISSING
     del store[tasks[2]]
-    assert mt._floor_runs(Plan(), store, "c", "quarter", exudyn, "ride", 100.0, object)[2] is None
+    assert mt._floor_runs(Plan(), store, "c", "quarter", exudyn, "ride", 100.0, object)[1][2] is None

@@ -679,6 +679,7 @@ def compare_invariants(
     baseline_mle: LyapunovResult | None = None,
     floor_factor: float = FLOOR_FACTOR,
     mle_sigmas: float = MLE_SIGMAS,
+    baseline_is_floor_run: bool = True,
 ) -> InvariantComparison:
     """A test run's invariants (e.g. Exudyn's) against the baseline run and the noise floor.
 
@@ -699,6 +700,10 @@ def compare_invariants(
     floor : NoiseFloor
     test_mle, baseline_mle : LyapunovResult, optional
     floor_factor, mle_sigmas : float
+    baseline_is_floor_run : bool
+        False: ``baseline`` is not the floor's run 0 but another run of the same motion (a second engine under
+        test, the floor the reference's), and both runs are measured in the floor's scales, as the floor's own
+        pairs are.
 
     Returns
     -------
@@ -708,9 +713,9 @@ def compare_invariants(
     Raises
     ------
     ValueError
-        ``baseline`` is not the floor's run 0 (other scales), or the test run has another window.
+        ``baseline`` is not the floor's run 0 (other scales) where it should be, or a run has another window.
     """
-    if not np.array_equal(coordinate_scales(baseline.extent), floor.scales, equal_nan=True):
+    if baseline_is_floor_run and not np.array_equal(coordinate_scales(baseline.extent), floor.scales, equal_nan=True):
         raise ValueError("baseline: expected the noise floor's run 0 (its scales differ from the floor's)")
     if (test.n_periods, test.samples_per_period) != (baseline.n_periods, baseline.samples_per_period):
         raise ValueError("test: expected the baseline's window (n_periods, samples_per_period), got another")

@@ -611,7 +611,7 @@ def _metrics_one(
         if floor is None or a is None or b is None:
             _add_criteria(add, p.speed_kmh, "ride", a, b, comparison)
             continue
-        runs = [getattr(r, "criteria", None) for r in floor]
+        runs = [getattr(r, "criteria", None) for r in floor[1]]
         rows += _ride_criteria_vs_floor(case, model, comparison, test, base, p.speed_kmh, a, b,
                                         None if any(r is None for r in runs) else runs)
 
@@ -643,9 +643,10 @@ def _metrics_one(
 
 
 def _floor_runs(plan: StudyPlan, store: ResultStore, case: str, model: str, base: Variant, role: str, speed: float,
-                cls) -> list | None:
-    """The runs whose spread is the motion's noise floor at ``speed``: a run of ``role`` and its runs from perturbed
-    states (``<role>_floor``), each ``cls`` or None where missing or failed; None where no floor is planned.
+                cls) -> tuple[Variant, list] | None:
+    """The variant whose runs are the motion's noise floor at ``speed``, and those runs: its run of ``role`` and its
+    runs from perturbed states (``<role>_floor``), each ``cls`` or None where missing or failed; None where no floor
+    is planned.
 
     They are ``base``'s where it runs the floor (an engine against the reference), else reference/exact's: the
     floor is a property of the motion (how far runs from perturbed states part), which the baseline measures once
@@ -657,7 +658,7 @@ def _floor_runs(plan: StudyPlan, store: ResultStore, case: str, model: str, base
         floor = [q for q in plan.select(case=case, model=model, variant=variant, role=floor_role)
                  if math.isclose(q.speed_kmh, speed, abs_tol=1e-9)]
         if floor:
-            return [ok_result(store, q, cls) for q in (plan.find(case, model, variant, role, speed), *floor)]
+            return variant, [ok_result(store, q, cls) for q in (plan.find(case, model, variant, role, speed), *floor)]
     return None
 
 
@@ -680,7 +681,8 @@ def _statistics_metrics(
         v = p.speed_kmh
         a = ok_result(store, p, AttractorInvariants)
         b = ok_result(store, plan.find(case, model, base, "invariants", v), AttractorInvariants)
-        runs = _floor_runs(plan, store, case, model, base, "invariants", v, AttractorInvariants) or []
+        floor_variant, runs = _floor_runs(plan, store, case, model, base, "invariants", v, AttractorInvariants) \
+            or (None, [])
         if a is None or b is None or any(r is None for r in runs) or len(runs) < MIN_FLOOR_RUNS:
             rows.append(Metric(case, model, comparison, "statistics", "attractor invariants vs the noise floor", v,
                                math.nan, math.nan, "-", MISSING, "task missing or failed", test.label, base.label))
@@ -688,7 +690,9 @@ def _statistics_metrics(
         floor = noise_floor(runs)
         la, lb = (mle_for(plan, store, case, model, x, v, roles=("lyap_benettin",)) for x in (test, base))
         both_mle = la is not None and lb is not None and la.method == lb.method == "benettin"
-        cmp = compare_invariants(a, b, floor, test_mle=la if both_mle else None, baseline_mle=lb if both_mle else None)
+        # two engines under test meet in the reference's floor, measured in its scales (_floor_runs)
+        cmp = compare_invariants(a, b, floor, test_mle=la if both_mle else None, baseline_mle=lb if both_mle else None,
+                                 baseline_is_floor_run=floor_variant == base)
         for verdict in cmp.verdicts:
             name = f"{verdict.invariant} (statistical invariant, {floor.n_runs}-run noise floor)"
             if not floor.decorrelated:
