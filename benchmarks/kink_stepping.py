@@ -14,6 +14,8 @@ It prints accuracies, not times.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from comparison.dynamics.autonomous import CycleResult, shoot_cycle
@@ -49,29 +51,60 @@ def _guess(speed: float) -> tuple[np.ndarray, float]:
     return run.y[-1], float(np.mean(np.diff(ups)))
 
 
-def _apart(a: CycleResult, b: CycleResult) -> str:
-    return (f"{match_multipliers(a.nontrivial_multipliers, b.nontrivial_multipliers):9.2e} "
-            f"{abs(a.period_s - b.period_s) / b.period_s:9.2e}")
+@dataclass(frozen=True)
+class Apart:
+    """How far two cycles are: the matched nontrivial multipliers' largest difference, the periods' relative one."""
+
+    multipliers: float
+    period_rel: float
+
+    @classmethod
+    def of(cls, a: CycleResult, b: CycleResult) -> Apart:
+        return cls(match_multipliers(a.nontrivial_multipliers, b.nontrivial_multipliers),
+                   abs(a.period_s - b.period_s) / b.period_s)
+
+    def __str__(self) -> str:
+        return f"{self.multipliers:9.2e} {self.period_rel:9.2e}"
+
+
+@dataclass(frozen=True)
+class KinkRow:
+    """One step of the study (module docstring); ``engines``: engine name -> its cycle against the stepped one
+    (none below :data:`ENGINE_MIN_STEP_S`)."""
+
+    step_s: float
+    located_vs_first: Apart
+    stepped_vs_located: Apart
+    stepped_trivial_error: float
+    engines: dict[str, Apart]
+
+
+def kink_rows(steps_s: tuple[float, ...] = STEPS_S) -> list[KinkRow]:
+    """The study at each of ``steps_s`` [s], the first the located cycle's own step."""
+    speed = kmh_to_m_s(SPEED_KMH)
+    x, period = _guess(speed)
+    first = shoot_cycle(_model(BASELINE_ENGINE, steps_s[0]), speed, x, period, monodromy="tangent")
+    x, period = first.state, first.period_s
+    rows = []
+    for h in steps_s:
+        located_model = _model(BASELINE_ENGINE, h)
+        located = shoot_cycle(located_model, speed, x, period, monodromy="tangent")
+        stepped = shoot_cycle(located_model.stepping_across_kinks(), speed, x, period, monodromy="fd-central")
+        engines = {e: Apart.of(shoot_cycle(_model(e, h), speed, x, period, monodromy="fd-central"), stepped)
+                   for e in engine_names() if e != BASELINE_ENGINE and h >= ENGINE_MIN_STEP_S}
+        rows.append(KinkRow(h, Apart.of(located, first), Apart.of(stepped, located), stepped.trivial_error, engines))
+    return rows
 
 
 def main() -> None:
-    speed = kmh_to_m_s(SPEED_KMH)
-    x, period = _guess(speed)
-    first = shoot_cycle(_model(BASELINE_ENGINE, STEPS_S[0]), speed, x, period, monodromy="tangent")
-    x, period = first.state, first.period_s
     engines = [e for e in engine_names() if e != BASELINE_ENGINE]
     print(f"cooperrider bogie, {SPEED_KMH:g} km/h: |d mu| (matched, nontrivial) and |dT|/T")
     print(f"{'h [s]':>9} | {'located vs h0':>19} | {'stepped vs located':>19} | "
           + " | ".join(f"{e + ' vs stepped':>19}" for e in engines) + " | stepped trivial |mu - 1|")
-    for h in STEPS_S:
-        located_model = _model(BASELINE_ENGINE, h)
-        located = shoot_cycle(located_model, speed, x, period, monodromy="tangent")
-        stepped = shoot_cycle(located_model.stepping_across_kinks(), speed, x, period, monodromy="fd-central")
-        cells = [_apart(located, first), _apart(stepped, located)]
-        for e in engines:
-            cells.append(_apart(shoot_cycle(_model(e, h), speed, x, period, monodromy="fd-central"), stepped)
-                         if h >= ENGINE_MIN_STEP_S else f"{'-':>19}")
-        print(f"{h:9.3g} | " + " | ".join(cells) + f" | {stepped.trivial_error:.2e}")
+    for row in kink_rows():
+        cells = [str(row.located_vs_first), str(row.stepped_vs_located),
+                 *(str(row.engines[e]) if e in row.engines else f"{'-':>19}" for e in engines)]
+        print(f"{row.step_s:9.3g} | " + " | ".join(cells) + f" | {row.stepped_trivial_error:.2e}")
 
 
 if __name__ == "__main__":

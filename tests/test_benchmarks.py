@@ -97,3 +97,20 @@ def test_bench_is_a_wagon_study_subcommand():
 
     args = build_parser().parse_args(["bench", "--smoke", "--only", "3", "--out", "x.json"])
     assert args.smoke and args.only == [3] and args.out == "x.json"
+
+
+@pytest.mark.integration
+def test_kink_stepping_separates_the_integrator_from_the_engines():
+    """``python -m benchmarks.kink_stepping`` at the study's step: stepping across the flange's kinks moves the
+    bogie cycle's multipliers by far more than an engine's tolerance, while every engine meets the reference that
+    steps as it does to within it (measured 6.6e-3 against 4e-9 and 2e-8)."""
+    from benchmarks.kink_stepping import kink_rows
+    from comparison.pipeline.registry import BASELINE_ENGINE, engine_names, engine_spec
+
+    (row,) = kink_rows((1.0e-4,))
+    assert row.located_vs_first.multipliers == 0.0
+    assert row.stepped_vs_located.multipliers > 1e-4 and row.stepped_trivial_error > 1e-4
+    assert set(row.engines) == {e for e in engine_names() if e != BASELINE_ENGINE}
+    for engine, apart in row.engines.items():
+        assert apart.multipliers <= engine_spec(engine).tolerances.floquet, engine
+        assert apart.period_rel <= engine_spec(engine).tolerances.orbit, engine
