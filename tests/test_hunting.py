@@ -66,6 +66,8 @@ def test_the_cooperrider_bogie_hunts_below_its_linear_critical_speed():
     (located,), (stepped,) = result.check_cycles, result.unlocated_check_cycles
     assert located.converged and stepped.converged and located.speed == stepped.speed == check
     assert located.monodromy_method == "tangent" and stepped.monodromy_method == "fd-central"
+    # both start at the leading wheelset's peak: a stepped map's multipliers depend on where its steps start
+    assert located.phase_condition == stepped.phase_condition == f"extremum:{model.state_names[0]}"
     assert abs(stepped.period_s - located.period_s) <= 1e-7 * located.period_s
     assert located.trivial_error < 1e-8 < 1e-5 < stepped.trivial_error
 

@@ -294,7 +294,7 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
             if not ramp.status.ok and status.ok:
                 status, message = ramp.status, f"ramp at {rate:g} m/s^2: {ramp.message}"
     attractors, exponents = _brute_force(model, speeds, hopf.speed, v_nl, watch, clearance, branch, cfg)
-    checks = _check_cycles(model, branch, cfg)
+    checks = _check_cycles(model, branch, cfg, watch)
     # the portrait is the first check cycle where there is one (the same speed on every engine), else the stable
     # cycle nearest V_L + ramp_start_above
     shown = next((c for c in checks if c.converged and c.stable), None)
@@ -302,21 +302,28 @@ def critical_speeds(model: AutonomousModel, speeds_m_s: np.ndarray, layout: Layo
                          cfg.portrait_samples)
     if not portrait[3].ok and status.ok:
         status, message = portrait[3], f"phase portrait: {portrait[4]}"
-    unlocated = _unlocated_cycles(model, checks) if located else ()
+    unlocated = _unlocated_cycles(model, checks, watch) if located else ()
     return CriticalSpeeds(locus, hopf, branch, float(hopf.speed), float(v_nl), subcritical, fold_error, tuple(ramps),
                           attractors, exponents, portrait[0], portrait[1], portrait[2], checks, status, message,
                           located, unlocated)
 
 
-def _check_cycles(model: AutonomousModel, branch: CycleBranch, cfg: HuntingSettings) -> tuple[CycleResult, ...]:
-    """Item 6 of the module docstring: each check speed's cycle from the nearest stable cycle of the branch."""
+def _check_cycles(model: AutonomousModel, branch: CycleBranch, cfg: HuntingSettings,
+                  watch: int) -> tuple[CycleResult, ...]:
+    """Item 6 of the module docstring: each check speed's cycle from the nearest stable cycle of the branch,
+    starting at the peak of state ``watch`` (the leading wheelset's lateral displacement: the extremum phase
+    condition of :func:`comparison.dynamics.autonomous.shoot_cycle`), so that every engine's cycle starts at the
+    same point of it. The multipliers of a map stepped across kinks depend on where on the cycle its steps start
+    (docs/analyses.md §11.4; measured on the bogie at 170 km/h: 6.6e-3 between two starts a third of a period
+    apart, 1e-8 with both at the peak); a located map's do not."""
     stable = [c for c in branch.cycles if c.stable]
     if not stable:
         return ()
     out = []
     for v in cfg.check_speeds:
         guess = min(stable, key=lambda c: abs(c.speed - v))
-        out.append(shoot_cycle(model, v, guess.state, guess.period_s, monodromy=cfg.check_monodromy))
+        out.append(shoot_cycle(model, v, guess.state, guess.period_s, monodromy=cfg.check_monodromy,
+                               phase_index=watch))
     return tuple(out)
 
 
@@ -325,12 +332,14 @@ def _check_cycles(model: AutonomousModel, branch: CycleBranch, cfg: HuntingSetti
 UNLOCATED_MONODROMY = "fd-central"
 
 
-def _unlocated_cycles(model: KinkLocatingModel, checks: tuple[CycleResult, ...]) -> tuple[CycleResult, ...]:
-    """Each check cycle again by ``model`` stepping across its kinks, from the located cycle's state and period
-    (a failed located one is kept as it is: there is nothing to start from)."""
+def _unlocated_cycles(model: KinkLocatingModel, checks: tuple[CycleResult, ...],
+                      watch: int) -> tuple[CycleResult, ...]:
+    """Each check cycle again by ``model`` stepping across its kinks, from the located cycle's state and period and
+    at the same phase (:func:`_check_cycles`); a failed located one is kept as it is: there is nothing to start
+    from."""
     stepped = model.stepping_across_kinks()
-    return tuple(shoot_cycle(stepped, c.speed, c.state, c.period_s, monodromy=UNLOCATED_MONODROMY) if c.converged
-                 else c for c in checks)
+    return tuple(shoot_cycle(stepped, c.speed, c.state, c.period_s, monodromy=UNLOCATED_MONODROMY,
+                             phase_index=watch) if c.converged else c for c in checks)
 
 
 def _no_portrait(model: AutonomousModel) -> tuple[np.ndarray, np.ndarray]:
