@@ -316,3 +316,45 @@ def test_invariants_runner_through_a_task():
     with pytest.raises(ValueError, match="perturbation_rel"):
         InvariantsSettings(perturbation_rel=-1.0)
 
+
+
+def test_the_study_compares_two_engines_statistics_in_the_references_floor(synthetic_floor, monkeypatch):
+    """The metrics of the study, over a stand-in plan and store: an engine against the reference, and two engines
+    under test against each other, each in the reference's 5-run floor; runs of one distribution pass both ways (the
+    main job's report once stopped on the cross comparison, whose baseline is not the floor's run 0)."""
+    from dataclasses import dataclass
+
+    import comparison.study.metrics as mt
+    from comparison.study.config import REF_EXACT, Variant
+
+    runs, _, floor, points, rng = synthetic_floor
+
+    @dataclass(frozen=True)
+    class Planned:
+        variant: Variant
+        role: str
+        speed_kmh: float
+        perturbation: int = 0
+
+    exudyn, mujoco = Variant("exudyn", "exact"), Variant("mujoco", "exact")
+    store = {Planned(REF_EXACT, "invariants", 100.0): runs[0]}
+    store.update({Planned(REF_EXACT, "invariants_floor", 100.0, k): runs[k] for k in range(1, 5)})
+    store[Planned(exudyn, "invariants", 100.0)] = _synthetic(points(), 0.30 + 0.005 * rng.standard_normal(), 8)
+    store[Planned(mujoco, "invariants", 100.0)] = _synthetic(points(), 0.30 + 0.005 * rng.standard_normal(), 9)
+
+    class Plan:
+        def select(self, case, model, variant, role):
+            return [t for t in store if t.variant == variant and t.role == role]
+
+        def find(self, case, model, variant, role, speed):
+            return next((t for t in self.select(case, model, variant, role) if t.speed_kmh == speed), None)
+
+    monkeypatch.setattr(mt, "ok_result", lambda store_, planned, cls: store_.get(planned))
+    engine = mt._statistics_metrics(Plan(), store, "c", "quarter", "engine:exudyn", exudyn, REF_EXACT)
+    cross = mt._statistics_metrics(Plan(), store, "c", "quarter", "cross:exudyn:mujoco", exudyn, mujoco)
+    for rows in (engine, cross):
+        assert [r.verdict for r in rows] == [mt.PASS] * 3, [(r.name, r.detail) for r in rows]
+        assert all("5-run noise floor" in r.name for r in rows)
+    a, b = (store[Planned(v, "invariants", 100.0)] for v in (exudyn, mujoco))
+    direct = compare_invariants(a, b, floor, baseline_is_floor_run=False)
+    assert [r.value for r in cross] == [v.value for v in direct.verdicts]
