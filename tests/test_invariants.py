@@ -21,6 +21,7 @@ import math
 import numpy as np
 import pytest
 import scipy.stats
+from standin_plan import Planned, StandInPlan, read_from_dict
 
 from comparison.dynamics.invariants import (
     DECORRELATED_MIN_SEPARATION,
@@ -322,36 +323,19 @@ def test_the_study_compares_two_engines_statistics_in_the_references_floor(synth
     """The metrics of the study, over a stand-in plan and store: an engine against the reference, and two engines
     under test against each other, each in the reference's 5-run floor; runs of one distribution pass both ways (the
     main job's report once stopped on the cross comparison, whose baseline is not the floor's run 0)."""
-    from dataclasses import dataclass
-
     import comparison.study.metrics as mt
     from comparison.study.config import REF_EXACT, Variant
 
     runs, _, floor, points, rng = synthetic_floor
-
-    @dataclass(frozen=True)
-    class Planned:
-        variant: Variant
-        role: str
-        speed_kmh: float
-        perturbation: int = 0
-
     exudyn, mujoco = Variant("exudyn", "exact"), Variant("mujoco", "exact")
     store = {Planned(REF_EXACT, "invariants", 100.0): runs[0]}
     store.update({Planned(REF_EXACT, "invariants_floor", 100.0, k): runs[k] for k in range(1, 5)})
     store[Planned(exudyn, "invariants", 100.0)] = _synthetic(points(), 0.30 + 0.005 * rng.standard_normal(), 8)
     store[Planned(mujoco, "invariants", 100.0)] = _synthetic(points(), 0.30 + 0.005 * rng.standard_normal(), 9)
-
-    class Plan:
-        def select(self, case, model, variant, role):
-            return [t for t in store if t.variant == variant and t.role == role]
-
-        def find(self, case, model, variant, role, speed):
-            return next((t for t in self.select(case, model, variant, role) if t.speed_kmh == speed), None)
-
-    monkeypatch.setattr(mt, "ok_result", lambda store_, planned, cls: store_.get(planned))
-    engine = mt._statistics_metrics(Plan(), store, "c", "quarter", "engine:exudyn", exudyn, REF_EXACT)
-    cross = mt._statistics_metrics(Plan(), store, "c", "quarter", "cross:exudyn:mujoco", exudyn, mujoco)
+    plan = StandInPlan(store)
+    read_from_dict(monkeypatch)
+    engine = mt._statistics_metrics(plan, store, "c", "quarter", "engine:exudyn", exudyn, REF_EXACT)
+    cross = mt._statistics_metrics(plan, store, "c", "quarter", "cross:exudyn:mujoco", exudyn, mujoco)
     for rows in (engine, cross):
         assert [r.verdict for r in rows] == [mt.PASS] * 3, [(r.name, r.detail) for r in rows]
         assert all("5-run noise floor" in r.name for r in rows)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from standin_plan import Planned, StandInPlan, read_from_dict
 
 from comparison.dynamics.orbits import match_multipliers
 from comparison.dynamics.results import OrbitResult
@@ -246,36 +247,20 @@ def test_two_engines_under_test_share_the_references_noise_floor(monkeypatch):
     """The spread of runs from perturbed states is the motion's: an engine is compared with the baseline's, and two
     engines under test (``cross:a:b``, where the baseline is an engine that runs no floor) with the same
     reference/exact runs; where nothing runs a floor there is none."""
-    from dataclasses import dataclass
-
     import comparison.study.metrics as mt
     from comparison.study.config import REF_EXACT, Variant
-
-    @dataclass(frozen=True)
-    class Planned:
-        variant: Variant
-        role: str
-        speed_kmh: float
-        perturbation: int = 0
 
     exudyn, mujoco = Variant("exudyn", "exact"), Variant("mujoco", "exact")
     tasks = [Planned(REF_EXACT, "ride", 100.0), Planned(REF_EXACT, "ride_floor", 100.0, 1),
              Planned(REF_EXACT, "ride_floor", 100.0, 2), Planned(REF_EXACT, "ride_floor", 120.0, 1),
              Planned(exudyn, "ride", 100.0), Planned(mujoco, "ride", 100.0)]
-
-    class Plan:
-        def select(self, case, model, variant, role):
-            return [t for t in tasks if t.variant == variant and t.role == role]
-
-        def find(self, case, model, variant, role, speed):
-            return next((t for t in self.select(case, model, variant, role) if t.speed_kmh == speed), None)
-
     store = {t: f"{t.variant.engine} {t.role} #{i}" for i, t in enumerate(tasks)}
-    monkeypatch.setattr(mt, "ok_result", lambda store_, planned, cls: store_.get(planned))
+    read_from_dict(monkeypatch)
+    plan = StandInPlan(tasks)
     expected = (REF_EXACT, ["reference ride #0", "reference ride_floor #1", "reference ride_floor #2"])
-    assert mt._floor_runs(Plan(), store, "c", "quarter", REF_EXACT, "ride", 100.0, object) == expected
-    assert mt._floor_runs(Plan(), store, "c", "quarter", mujoco, "ride", 100.0, object) == expected  # cross
-    assert mt._floor_runs(Plan(), store, "c", "quarter", mujoco, "invariants", 100.0, object) is None
+    assert mt._floor_runs(plan, store, "c", "quarter", REF_EXACT, "ride", 100.0, object) == expected
+    assert mt._floor_runs(plan, store, "c", "quarter", mujoco, "ride", 100.0, object) == expected  # cross
+    assert mt._floor_runs(plan, store, "c", "quarter", mujoco, "invariants", 100.0, object) is None
     # a floor run missing from the store is None in its place: the caller reports the comparison MISSING
     del store[tasks[2]]
-    assert mt._floor_runs(Plan(), store, "c", "quarter", exudyn, "ride", 100.0, object)[1][2] is None
+    assert mt._floor_runs(plan, store, "c", "quarter", exudyn, "ride", 100.0, object)[1][2] is None
