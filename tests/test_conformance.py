@@ -138,6 +138,7 @@ def test_rule_6_invalid_flow_inputs_raise_by_name(case):
     duration before integrating, naming the input (one check, ``wagon.model.flow_inputs``)."""
     y0 = case.static_equilibrium().state()
     for rows, t0, duration, field in ((y0[None, :-1], 0.0, 0.1, "y0s"), (np.zeros((1, 2, 3)), 0.0, 0.1, "y0s"),
+                                      (np.zeros((0, y0.size)), 0.0, 0.1, "y0s"),
                                       (y0[None, :], np.nan, 0.1, "t0"), (y0[None, :], np.inf, 0.1, "t0"),
                                       (y0[None, :], 0.0, -0.1, "duration"), (y0[None, :], 0.0, np.nan, "duration")):
         with pytest.raises(ValueError, match=f"^{field}: expected"):

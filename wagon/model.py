@@ -654,9 +654,12 @@ def state_rows(ys: np.ndarray, n_dof: int, name: str = "ys") -> np.ndarray:
 
 
 def flow_inputs(y0s: np.ndarray, t0: float, duration: float, n_dof: int) -> np.ndarray:
-    """``y0s`` as a C-contiguous float array of shape (k, 2 n_dof); ``ValueError`` naming ``y0s``, ``t0`` (a finite
-    time [s]) or ``duration`` (a finite time >= 0 [s]) otherwise: the input check of every engine's ``flow``."""
+    """``y0s`` as a C-contiguous float array of shape (k, 2 n_dof), ``k >= 1``; ``ValueError`` naming ``y0s``, ``t0``
+    (a finite time [s]) or ``duration`` (a finite time >= 0 [s]) otherwise: the input check of every engine's
+    ``flow`` (an engine that builds a system of ``k`` copies has none to build for no row)."""
     y0s = state_rows(y0s, n_dof, "y0s")
+    if y0s.shape[0] < 1:
+        raise ValueError(f"y0s: expected shape (k, {2 * n_dof}) with k >= 1, got {y0s.shape}")
     if not np.isfinite(t0):
         raise ValueError(f"t0: expected a finite time [s], got {t0!r}")
     if not (duration >= 0.0 and np.isfinite(duration)):
