@@ -131,7 +131,8 @@ def _within(path: Path, sources: Sequence[str]) -> bool:
     return any(rel == s or rel.startswith(f"{s}/") for s in sources)
 
 
-def runner_slice(source: str, function: str) -> tuple[str, set[str]]:
+@functools.lru_cache(maxsize=64)
+def runner_slice(source: str, function: str) -> tuple[str, frozenset[str]]:
     """What of a runners module ``source`` its runner ``function`` runs: a fingerprint and the modules it needs.
 
     The slice is ``function``'s top-level definition and, transitively, every top-level function, class and
@@ -175,16 +176,20 @@ def runner_slice(source: str, function: str) -> tuple[str, set[str]]:
     order = {id(node): i for i, node in enumerate(tree.body)}
     body = sorted({id(node): node for node in (*needed, *always)}.values(), key=lambda node: order[id(node)])
     module = ast.Module(body=body, type_ignores=[])
-    modules = imported_modules(ast.unparse(module))
-    return code_fingerprint(ast.unparse(module)), modules
+    text = ast.unparse(module)
+    return code_fingerprint(text), frozenset(imported_modules(text))
 
 
-def _runner_path(runner: str | None) -> tuple[str, str] | None:
-    """``(module, function)`` of a runner path ``"module:function"``, or None for the whole runners module."""
-    if runner is None:
+def _own_runner(runner: str | None) -> tuple[str, Path, str, frozenset[str]] | None:
+    """A runner ``"module:function"`` whose module is among the computing sources, as ``(module, file, slice
+    fingerprint, slice imports)`` (:func:`runner_slice`); None for ``runner=None`` or a runner elsewhere (a test's
+    stand-in), whose key then covers the whole of :data:`RUNNERS_MODULE`."""
+    module, _, function = (runner or "").partition(":")
+    path = _module_file(module) if function else None
+    if path is None or not _within(path, computing_sources()):
         return None
-    module, _, function = runner.partition(":")
-    return (module, function) if function else None
+    fingerprint, modules = runner_slice(path.read_text(encoding="utf-8"), function)
+    return module, path, fingerprint, modules
 
 
 def computing_files(engine: str, runner: str | None = None) -> tuple[Path, ...]:
@@ -200,14 +205,14 @@ def computing_files(engine: str, runner: str | None = None) -> tuple[Path, ...]:
     sources = computing_sources()
     factory_module = engine_spec(engine).factory.split(":")[0]
     todo = [factory_module]
-    own = _runner_path(runner)
-    own_path = _module_file(own[0]) if own else None
-    if own is not None and own_path is not None and _within(own_path, sources):
-        todo.extend(runner_slice(own_path.read_text(encoding="utf-8"), own[1])[1])
-        todo.extend(".".join(own[0].split(".")[:i]) for i in range(1, own[0].count(".") + 1))
-    else:
-        own_path = None
+    own = _own_runner(runner)
+    own_path = None
+    if own is None:
         todo.append(RUNNERS_MODULE)
+    else:
+        module, own_path, _, modules = own
+        todo.extend(modules)
+        todo.extend(".".join(module.split(".")[:i]) for i in range(1, module.count(".") + 1))
     seen: set[str] = set()
     files: set[Path] = set()
     while todo:
@@ -243,12 +248,11 @@ def code_version(engine: str, runner: str | None = None) -> str:
     except importlib.metadata.PackageNotFoundError:
         version = "unknown"
     digest = hashlib.sha256()
-    own = _runner_path(runner)
-    own_path = _module_file(own[0]) if own else None
-    if own is not None and own_path is not None and _within(own_path, computing_sources()):
-        digest.update(f"{own_path.relative_to(ROOT).as_posix()}:{own[1]}".encode())
+    own = _own_runner(runner)
+    if own is not None:
+        digest.update(f"{own[1].relative_to(ROOT).as_posix()}:{runner.partition(':')[2]}".encode())
         digest.update(b"\0")
-        digest.update(runner_slice(own_path.read_text(encoding="utf-8"), own[1])[0].encode())
+        digest.update(own[2].encode())
         digest.update(b"\0")
     for path in computing_files(engine, runner):
         digest.update(path.relative_to(ROOT).as_posix().encode())
