@@ -1747,10 +1747,11 @@ def continue_cycles(
         p = points[-1]
         phase = _make_phase(model, p.z[:n], float(p.z[-1]), phase_index)
         assert phase is not None  # a converged cycle moves: f(x_k) != 0
-        run = _correct(model, p.z, p.tangent, sigma, h, p.z + h * sigma * p.tangent, phase, **kw)
+        predictor = p.z + h * sigma * p.tangent
+        run = _correct(model, p.z, p.tangent, sigma, h, predictor, phase, **kw)
         reject = "" if run.converged else (run.message or "no convergence")
         if not reject:
-            moved = float(np.linalg.norm((run.z - (p.z + h * sigma * p.tangent)) / sigma))
+            moved = float(np.linalg.norm((run.z - predictor) / sigma))
             if moved > MAX_CORRECTION_STEPS * h:
                 reject = f"the corrector moved {moved / h:.3g} steps off the predictor"
         t_new = None

@@ -220,7 +220,8 @@ class CriticalSpeeds(AnalysisResult):
         where this result has none by that integrator."""
         if kinks_located == self.kinks_located:
             return self.check_cycles
-        return self.unlocated_check_cycles if self.kinks_located and not kinks_located else None
+        # the other integrator: only a result that located its kinks also shot its cycles stepping across them
+        return self.unlocated_check_cycles if self.kinks_located else None
 
 
 def flange_watch(layout: Layout) -> tuple[int, float]:
