@@ -18,6 +18,7 @@ from cli_helpers import one_error_line, run_cli
 
 from comparison.dynamics.hunting import HuntingSettings, critical_speeds
 from reference_ode import build_model
+from wagon.model import kmh_to_m_s
 from wagon.parameters import load_preset
 
 
@@ -25,7 +26,7 @@ from wagon.parameters import load_preset
 def test_the_cooperrider_bogie_hunts_below_its_linear_critical_speed():
     params = load_preset("cooperrider")
     model = build_model(params, "bogie", kinematics="exact")
-    check = 170.0 / 3.6
+    check = kmh_to_m_s(170.0)
     result = critical_speeds(model, np.linspace(20.0, 100.0, 81), model.layout, HuntingSettings(check_speeds=(check,)))
     assert result.status.ok, result.message
     v_l, v_nl = result.linear_critical_speed, result.nonlinear_critical_speed

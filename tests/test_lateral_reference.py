@@ -23,7 +23,7 @@ from comparison.pipeline.registry import BASELINE_ENGINE, engine_names
 from comparison.pipeline.registry import build_model as build_engine_model
 from reference_ode import build_model
 from wagon.creep import flange_force, wheelset_creep
-from wagon.model import SolverSettings
+from wagon.model import SolverSettings, kmh_to_m_s
 from wagon.parameters import load_preset
 
 #: Two engines integrating the same field with the same RK4 stages differ by round-off only: measured 1e-14 of the
@@ -210,7 +210,7 @@ def test_every_engine_is_the_reference_stepping_across_the_kinks(engine, kind, p
     y0 = np.zeros(2 * model.n_dof)
     y0[0] = 12e-3
     t_eval = np.linspace(0.0, 1.0, 201)
-    speed = 170.0 / 3.6
+    speed = kmh_to_m_s(170.0)
     got = model.simulate(y0, t_eval, speed)
     stepped = located.stepping_across_kinks().simulate(y0, t_eval, speed)
     scale = np.max(np.abs(stepped.y))
