@@ -265,7 +265,8 @@ def workload_brute_force(scale: Scale) -> list[Row]:
         base_s.append(wall_b * total_periods / scale.baseline_periods)
         us_call.append(wall_b / n_calls * 1e6)
         calls.append(n_calls / scale.baseline_periods)
-        counted = dop853.run(ours_model._system, y0, 0.0, ts, v, OURS_RTOL, BASELINE_ATOL)
+        counted = dop853.run(ours_model._field, ours_model._packed, ours_model._system.offsets, y0, 0.0, ts, v,
+                              OURS_RTOL, BASELINE_ATOL)
         ours_calls.append(counted.n_rhs / scale.baseline_periods)
         ns_call.append(ours_s[-1] / (ours_calls[-1] * total_periods) * 1e9)
         truth = truth_model.simulate(y0, ts, v)

@@ -22,14 +22,23 @@ dense output, so a stroboscopic sample ``n T`` is as accurate as any step end.
 A step shortened only to land on a stop hands its unshortened proposal on,
 so frequent outputs do not shrink the steps.
 
-Cost (quarter/paper, rtol 1e-8, one shared core): about 90 ns per
-right-hand-side evaluation all included (the evaluation itself 50-80 ns), and
-about the scipy path's number of evaluations (4,000 per period at 300 km/h,
-18,700 at 40 km/h). Two choices make it so, both measured: the right-hand
-side is written in place in the loop (through a wrapper, an argument or a
-tuple of arrays it cost 150-220 ns), and the stage sums are written out with
-the coefficients as literals (a loop over a coefficient table: 255 ns against
-80 ns per step for the 11 stage states).
+One loop serves every vertical family: the right-hand side is a compiled
+function of :data:`reference_ode.integrate.FIELD_SIGNATURE` on its system packed
+into one parameter array (:mod:`reference_ode.packing`; ``kernels.field_paper``,
+``kernels.field_exact``, ``full_kernels.field``), as the lateral family's RK4
+takes it. Measured against the two copies per family it replaced (the field
+written in place in each): the same states to the bit, and 10 s at 40 km/h,
+rtol 5e-9, in 0.022 s instead of 0.026 (quarter, paper), 0.046 instead of 0.050
+(half, exact), 0.171 instead of 0.291 (full, exact). The same loop with the
+field inlined from a tuple of arrays cost 1.7-2x (a reference count per array
+per evaluation), and the fields' views of ``p`` built by slicing cost 15-25 %
+(``reference_ode.packing``).
+
+Cost (quarter/paper, rtol 1e-8, one shared core): about the scipy path's number
+of evaluations (4,000 per period at 300 km/h, 18,700 at 40 km/h), at well under
+100 ns each. The stage sums are written out with the coefficients as literals
+(a loop over a coefficient table: 255 ns against 80 ns per step for the 11 stage
+states).
 """
 
 from __future__ import annotations
@@ -40,8 +49,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from reference_ode import kernels
-from reference_ode.kernels import BLOWUP, OK, _accel_exact, _accel_paper, _track, is_blowup
+from reference_ode import packing
+from reference_ode.kernels import BLOWUP, OK, is_blowup
 
 #: Status code of a step-size underflow or step-count overrun (``Status.SOLVER_FAILURE``).
 SOLVER_FAILURE = 2
@@ -417,218 +426,21 @@ def _clip(t, h, next_output, breaks, b):
     return stop, h, h, False
 
 
-# ``fastmath={"afn"}`` on the loops only allows approximate library functions:
-# LLVM then evaluates the Hertz law's ``r ** 1.5`` as ``r * sqrt(r)`` (equal to
-# rounding; measured 2.5 ns instead of 12.5 ns, the two pow calls having been a
-# third of a right-hand side). Arithmetic stays IEEE (no reassociation, no nnan).
-#
-# The integration loop comes in two copies, one per kinematics, each with its
-# right-hand side written in place (as the RK4 loops in ``kernels``): calling the
-# right-hand side through any wrapper (an inlined helper, a function argument,
-# a branch on the kinematics) was measured to cost 150-220 ns per evaluation
-# instead of 50-80 ns. Everything else is shared through the inlined helpers above.
+# ``fastmath={"afn"}`` on the loop (and on the fields it calls) only allows approximate library functions:
+# LLVM then evaluates the Hertz law's ``r ** 1.5`` as ``r * sqrt(r)`` (equal to rounding; measured 2.5 ns
+# instead of 12.5 ns, the two pow calls having been a third of a right-hand side). Arithmetic stays IEEE (no
+# reassociation, no nnan).
 
 
 @numba.njit(cache=True, fastmath={"afn"})
-def _solve_paper(
-    minv,
-    gacc,
-    lin_row,
-    lin_col,
-    lin_k,
-    lin_c,
-    wheel_dof,
-    hertz_g,
-    offsets,
-    depth,
-    wavelength,
-    track_kind,
-    table_dx,
-    table,
-    wheel_rail,
-    speed,
-    y0,
-    t0,
-    t_eval,
-    breaks,
-    rtol,
-    atol,
-    out_y,
-):
-    """DOP853 (paper kinematics) from ``(t0, y0)``; the states at ``t_eval`` into ``out_y``; see :func:`solve`."""
-    m = y0.shape[0]
-    n_out = t_eval.shape[0]
-    K = np.empty((N_STAGES, m))
-    y = y0.copy()
-    y_new = np.empty(m)
-    stage = np.empty(m)
-    eta = np.empty(offsets.shape[0])
-    n_rhs, n_acc, n_rej = 0, 0, 0
-    if is_blowup(y):
-        return 0, BLOWUP, n_rhs, n_acc, n_rej
-    t = t0
-    j = _record(t, y, t_eval, 0, out_y)
-    if j == n_out:
-        return j, OK, n_rhs, n_acc, n_rej
-    b = _next_break(t, breaks, 0)
-    _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t, speed, eta)
-    _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, y, eta, K[0])
-    h = _euler_step(y, K[0], rtol, atol)
-    for i in range(m):
-        stage[i] = y[i] + h * K[0, i]
-    _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t + h, speed, eta)
-    _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, stage, eta, K[1])
-    h = _initial_step(t, y, K[0], K[1], rtol, atol)
-    n_rhs += 2
-    rejected_last = False
-    while True:
-        stop, h_wanted, h, clipped = _clip(t, h, t_eval[j], breaks, b)
-        if clipped and h <= 10.0 * UROUND * abs(stop):
-            # the stop is within rounding of t (e.g. n T and a wheel entry that coincide): arrive without a step
-            t, h = stop, h_wanted
-            j = _record(t, y, t_eval, j, out_y)
-            if j == n_out:
-                return j, OK, n_rhs, n_acc, n_rej
-            b = _next_break(t, breaks, b)
-            continue
-        if n_acc + n_rej >= MAX_STEPS or not (h > H_MIN_ABS) or 0.1 * h <= abs(t) * UROUND:
-            return j, SOLVER_FAILURE, n_rhs, n_acc, n_rej
-        for s in range(2, N_STAGES + 1):
-            _stage_state(s, y, h, K, stage)
-            _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, _stage_time(s, t, h), speed,
-                   eta)
-            _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, stage, eta, K[s - 1])
-        n_rhs += N_STAGES - 1
-        err = _finish(y, h, K, rtol, atol, y_new)
-        fac = _factor(err, rejected_last)
-        if not (err <= 1.0):
-            n_rej += 1
-            h *= fac
-            rejected_last = True
-            continue
-        n_acc += 1
-        rejected_last = False
-        h_next = h * fac
-        t = stop if clipped else t + h
-        for i in range(m):
-            y[i] = y_new[i]
-        if is_blowup(y):
-            return j, BLOWUP, n_rhs, n_acc, n_rej
-        # FSAL: f at the new point is the next step's first stage
-        _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t, speed, eta)
-        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, y, eta, K[0])
-        n_rhs += 1
-        if clipped:
-            h_next = max(h_next, h_wanted)
-            j = _record(t, y, t_eval, j, out_y)
-            if j == n_out:
-                return j, OK, n_rhs, n_acc, n_rej
-            b = _next_break(t, breaks, b)
-        h = h_next
+def solve(f, p, y0, t0, t_eval, breaks, rtol, atol, out_y):
+    """DOP853 of the compiled field ``f`` on its parameter array ``p`` from ``(t0, y0)`` (shape (2n,)) to the
+    sorted ``t_eval`` (k,), ``>= t0``.
 
-
-@numba.njit(cache=True, fastmath={"afn"})
-def _solve_exact(
-    minv,
-    gacc,
-    el_dof,
-    el_par,
-    wheel_dof,
-    hertz_g,
-    offsets,
-    depth,
-    wavelength,
-    track_kind,
-    table_dx,
-    table,
-    wheel_rail,
-    speed,
-    y0,
-    t0,
-    t_eval,
-    breaks,
-    rtol,
-    atol,
-    out_y,
-):
-    """As :func:`_solve_paper`, for exact kinematics."""
-    m = y0.shape[0]
-    n_out = t_eval.shape[0]
-    K = np.empty((N_STAGES, m))
-    y = y0.copy()
-    y_new = np.empty(m)
-    stage = np.empty(m)
-    eta = np.empty(offsets.shape[0])
-    n_rhs, n_acc, n_rej = 0, 0, 0
-    if is_blowup(y):
-        return 0, BLOWUP, n_rhs, n_acc, n_rej
-    t = t0
-    j = _record(t, y, t_eval, 0, out_y)
-    if j == n_out:
-        return j, OK, n_rhs, n_acc, n_rej
-    b = _next_break(t, breaks, 0)
-    _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t, speed, eta)
-    _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, y, eta, K[0])
-    h = _euler_step(y, K[0], rtol, atol)
-    for i in range(m):
-        stage[i] = y[i] + h * K[0, i]
-    _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t + h, speed, eta)
-    _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, stage, eta, K[1])
-    h = _initial_step(t, y, K[0], K[1], rtol, atol)
-    n_rhs += 2
-    rejected_last = False
-    while True:
-        stop, h_wanted, h, clipped = _clip(t, h, t_eval[j], breaks, b)
-        if clipped and h <= 10.0 * UROUND * abs(stop):
-            # the stop is within rounding of t (e.g. n T and a wheel entry that coincide): arrive without a step
-            t, h = stop, h_wanted
-            j = _record(t, y, t_eval, j, out_y)
-            if j == n_out:
-                return j, OK, n_rhs, n_acc, n_rej
-            b = _next_break(t, breaks, b)
-            continue
-        if n_acc + n_rej >= MAX_STEPS or not (h > H_MIN_ABS) or 0.1 * h <= abs(t) * UROUND:
-            return j, SOLVER_FAILURE, n_rhs, n_acc, n_rej
-        for s in range(2, N_STAGES + 1):
-            _stage_state(s, y, h, K, stage)
-            _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, _stage_time(s, t, h), speed,
-                   eta)
-            _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, stage, eta, K[s - 1])
-        n_rhs += N_STAGES - 1
-        err = _finish(y, h, K, rtol, atol, y_new)
-        fac = _factor(err, rejected_last)
-        if not (err <= 1.0):
-            n_rej += 1
-            h *= fac
-            rejected_last = True
-            continue
-        n_acc += 1
-        rejected_last = False
-        h_next = h * fac
-        t = stop if clipped else t + h
-        for i in range(m):
-            y[i] = y_new[i]
-        if is_blowup(y):
-            return j, BLOWUP, n_rhs, n_acc, n_rej
-        # FSAL: f at the new point is the next step's first stage
-        _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t, speed, eta)
-        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, y, eta, K[0])
-        n_rhs += 1
-        if clipped:
-            h_next = max(h_next, h_wanted)
-            j = _record(t, y, t_eval, j, out_y)
-            if j == n_out:
-                return j, OK, n_rhs, n_acc, n_rej
-            b = _next_break(t, breaks, b)
-        h = h_next
-
-
-@numba.njit(cache=True)
-def solve(sy, y0, t0, t_eval, breaks, speed, rtol, atol, out_y):
-    """DOP853 from ``(t0, y0)`` (shape (2n,)) to the sorted ``t_eval`` (k,), ``>= t0``.
-
-    ``breaks`` (sorted) are further stops where a step must end (the wheels'
-    entries into the irregularity). ``out_y`` (k, 2n) receives the states.
+    ``f`` has :data:`reference_ode.integrate.FIELD_SIGNATURE`; ``p`` is its packed system
+    (:mod:`reference_ode.packing`: the speed and the field's scratch in it, so a copy of the integration's own).
+    ``breaks`` (sorted) are further stops where a step must end (the wheels' entries into the irregularity).
+    ``out_y`` (k, 2n) receives the states.
 
     Returns
     -------
@@ -639,60 +451,74 @@ def solve(sy, y0, t0, t_eval, breaks, speed, rtol, atol, out_y):
     n_rhs, n_accepted, n_rejected : int
         Right-hand-side evaluations and steps taken.
     """
-    if sy.kinematics == kernels.PAPER:
-        return _solve_paper(
-            sy.minv,
-            sy.gacc,
-            sy.lin_row,
-            sy.lin_col,
-            sy.lin_k,
-            sy.lin_c,
-            sy.wheel_dof,
-            sy.hertz_g,
-            sy.offsets,
-            sy.depth,
-            sy.wavelength,
-            sy.track_kind,
-            sy.table_dx,
-            sy.table,
-            sy.wheel_rail,
-            speed,
-            y0,
-            t0,
-            t_eval,
-            breaks,
-            rtol,
-            atol,
-            out_y,
-        )
-    return _solve_exact(
-        sy.minv,
-        sy.gacc,
-        sy.el_dof,
-        sy.el_par,
-        sy.wheel_dof,
-        sy.hertz_g,
-        sy.offsets,
-        sy.depth,
-        sy.wavelength,
-        sy.track_kind,
-        sy.table_dx,
-        sy.table,
-        sy.wheel_rail,
-        speed,
-        y0,
-        t0,
-        t_eval,
-        breaks,
-        rtol,
-        atol,
-        out_y,
-    )
+    m = y0.shape[0]
+    n_out = t_eval.shape[0]
+    K = np.empty((N_STAGES, m))
+    y = y0.copy()
+    y_new = np.empty(m)
+    stage = np.empty(m)
+    n_rhs, n_acc, n_rej = 0, 0, 0
+    if is_blowup(y):
+        return 0, BLOWUP, n_rhs, n_acc, n_rej
+    t = t0
+    j = _record(t, y, t_eval, 0, out_y)
+    if j == n_out:
+        return j, OK, n_rhs, n_acc, n_rej
+    b = _next_break(t, breaks, 0)
+    f(t, y.ctypes, p.ctypes, K[0].ctypes, m)
+    h = _euler_step(y, K[0], rtol, atol)
+    for i in range(m):
+        stage[i] = y[i] + h * K[0, i]
+    f(t + h, stage.ctypes, p.ctypes, K[1].ctypes, m)
+    h = _initial_step(t, y, K[0], K[1], rtol, atol)
+    n_rhs += 2
+    rejected_last = False
+    while True:
+        stop, h_wanted, h, clipped = _clip(t, h, t_eval[j], breaks, b)
+        if clipped and h <= 10.0 * UROUND * abs(stop):
+            # the stop is within rounding of t (e.g. n T and a wheel entry that coincide): arrive without a step
+            t, h = stop, h_wanted
+            j = _record(t, y, t_eval, j, out_y)
+            if j == n_out:
+                return j, OK, n_rhs, n_acc, n_rej
+            b = _next_break(t, breaks, b)
+            continue
+        if n_acc + n_rej >= MAX_STEPS or not (h > H_MIN_ABS) or 0.1 * h <= abs(t) * UROUND:
+            return j, SOLVER_FAILURE, n_rhs, n_acc, n_rej
+        for s in range(2, N_STAGES + 1):
+            _stage_state(s, y, h, K, stage)
+            f(_stage_time(s, t, h), stage.ctypes, p.ctypes, K[s - 1].ctypes, m)
+        n_rhs += N_STAGES - 1
+        err = _finish(y, h, K, rtol, atol, y_new)
+        fac = _factor(err, rejected_last)
+        if not (err <= 1.0):
+            n_rej += 1
+            h *= fac
+            rejected_last = True
+            continue
+        n_acc += 1
+        rejected_last = False
+        h_next = h * fac
+        t = stop if clipped else t + h
+        for i in range(m):
+            y[i] = y_new[i]
+        if is_blowup(y):
+            return j, BLOWUP, n_rhs, n_acc, n_rej
+        # FSAL: f at the new point is the next step's first stage
+        f(t, y.ctypes, p.ctypes, K[0].ctypes, m)
+        n_rhs += 1
+        if clipped:
+            h_next = max(h_next, h_wanted)
+            j = _record(t, y, t_eval, j, out_y)
+            if j == n_out:
+                return j, OK, n_rhs, n_acc, n_rej
+            b = _next_break(t, breaks, b)
+        h = h_next
 
 
 @numba.njit(cache=True)
-def flow_rows(sy, y0s, t0, t_end, breaks, speed, rtol, atol, out):
-    """Each row of ``y0s`` (k, 2n) from ``t0`` to ``t_end`` independently into ``out``.
+def flow_rows(f, p, y0s, t0, t_end, breaks, rtol, atol, out):
+    """Each row of ``y0s`` (k, 2n) from ``t0`` to ``t_end`` independently into ``out`` (``solve``'s ``f``, ``p``).
 
     Returns the per-row codes (k,); a failed row of ``out`` is NaN.
     """
@@ -701,7 +527,7 @@ def flow_rows(sy, y0s, t0, t_end, breaks, speed, rtol, atol, out):
     t_eval = np.array([t_end])
     one = np.empty((1, y0s.shape[1]))
     for r in range(nrow):
-        n_ok, code, _, _, _ = solve(sy, y0s[r], t0, t_eval, breaks, speed, rtol, atol, one)
+        n_ok, code, _, _, _ = solve(f, p, y0s[r], t0, t_eval, breaks, rtol, atol, one)
         codes[r] = code
         if code == OK and n_ok == 1:
             out[r, :] = one[0]
@@ -710,9 +536,9 @@ def flow_rows(sy, y0s, t0, t_end, breaks, speed, rtol, atol, out):
     return codes
 
 
-def wheel_entry_breaks(sy: kernels.System, speed_m_s: float, t0: float, t_end: float) -> np.ndarray:
-    """Times [s] in ``(t0, t_end)`` at which a wheel enters the irregularity, sorted, shape (<= nw,)."""
-    entries = np.unique(np.asarray(sy.offsets, dtype=float) / speed_m_s)
+def wheel_entry_breaks(offsets_m: np.ndarray, speed_m_s: float, t0: float, t_end: float) -> np.ndarray:
+    """Times [s] in ``(t0, t_end)`` at which a wheel at ``offsets_m`` (nw,) enters the irregularity, sorted."""
+    entries = np.unique(np.asarray(offsets_m, dtype=float) / speed_m_s)
     return np.ascontiguousarray(entries[(entries > t0) & (entries < t_end)])
 
 
@@ -738,13 +564,19 @@ class Dop853Run:
 
 
 def run(
-    sy: kernels.System, y0: np.ndarray, t0: float, t_eval: np.ndarray, speed_m_s: float, rtol: float, atol: float
+    f: object, p: np.ndarray, offsets_m: np.ndarray, y0: np.ndarray, t0: float, t_eval: np.ndarray,
+    speed_m_s: float, rtol: float, atol: float,
 ) -> Dop853Run:
-    """Integrate with the compiled DOP853, stopping at every wheel entry and every ``t_eval``.
+    """Integrate the compiled field ``f`` with the compiled DOP853, stopping at every wheel entry and every ``t_eval``.
 
     Parameters
     ----------
-    sy : kernels.System
+    f : numba cfunc of ``reference_ode.integrate.FIELD_SIGNATURE``
+        The right-hand side (``kernels.field_paper``, ``kernels.field_exact``, ``full_kernels.field``).
+    p : ndarray
+        Its packed system (:mod:`reference_ode.packing`); the speed is set here, on a copy.
+    offsets_m : ndarray, shape (nw,)
+        Where each wheel enters the irregularity [m] (the steps stop at ``offset / speed``).
     y0 : ndarray, shape (2 n_dof,)
         State at ``t0`` [SI].
     t0 : float
@@ -759,8 +591,8 @@ def run(
     t_eval = np.ascontiguousarray(t_eval, dtype=float)
     y0 = np.ascontiguousarray(y0, dtype=float)
     out = np.empty((t_eval.size, y0.size))
-    breaks = wheel_entry_breaks(sy, speed_m_s, t0, float(t_eval[-1]))
+    breaks = wheel_entry_breaks(offsets_m, speed_m_s, t0, float(t_eval[-1]))
     n_ok, code, n_rhs, n_acc, n_rej = solve(
-        sy, y0, float(t0), t_eval, breaks, float(speed_m_s), float(rtol), float(atol), out
+        f, packing.with_speed(p, float(speed_m_s)), y0, float(t0), t_eval, breaks, float(rtol), float(atol), out
     )
     return Dop853Run(y=out[:n_ok], code=int(code), n_rhs=int(n_rhs), n_accepted=int(n_acc), n_rejected=int(n_rej))

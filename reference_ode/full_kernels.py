@@ -20,6 +20,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from reference_ode import packing
+from reference_ode.integrate import FIELD_SIGNATURE
 from reference_ode.kernels import BLOWUP, COSINE, EXACT, GRID_TOL, OK, PAPER, PROFILE, _wheel_eta, is_blowup
 from wagon.contact import hertz_force, hertz_stiffness
 
@@ -195,6 +197,37 @@ def rhs(sy, t, y, speed, out):
     _track(sy.track_kind, sy.offsets, sy.depths, sy.wavelength, sy.table_dx, sy.table, sy.wheel_rail, t, speed, eta)
     _accel(sy.kinematics, sy.gravity, sy.body_dof, sy.body_par, sy.el_dof, sy.el_par, sy.wheel_dof, sy.wheel_par,
            sy.hertz_g, y, eta, P, out)
+
+
+# The field as one compiled function of a packed parameter array (``reference_ode.packing``), for the adaptive
+# integrator that serves every family (``reference_ode.dop853``). The slots of ``pack``:
+_KINEMATICS, _GRAVITY, _HERTZ_G, _WAVELENGTH, _TRACK_KIND, _TABLE_DX = range(6)
+(_BODY_DOF, _BODY_PAR, _EL_DOF, _EL_PAR, _WHEEL_DOF, _WHEEL_PAR, _OFFSETS, _DEPTHS, _TABLE, _WHEEL_RAIL, _ETA,
+ _P) = range(12)
+
+
+def pack(sy: FullSystem) -> np.ndarray:
+    """``sy`` as the parameter array of :func:`field` (speed 0: ``packing.with_speed``)."""
+    return packing.pack(
+        (float(sy.kinematics), sy.gravity, sy.hertz_g, sy.wavelength, float(sy.track_kind), sy.table_dx),
+        (sy.body_dof, sy.body_par, sy.el_dof, sy.el_par, sy.wheel_dof, sy.wheel_par, sy.offsets, sy.depths,
+         sy.table, sy.wheel_rail, np.zeros(sy.offsets.shape[0]), np.zeros(sy.minv.shape[0])),
+    )
+
+
+# ``fastmath={"afn"}`` as on the integrator's loop (``reference_ode.dop853``).
+@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
+def field(t, y_ptr, p_ptr, out_ptr, n):
+    """``f(t, y)`` on a packed :class:`FullSystem` (:func:`pack`)."""
+    eta = packing.vector(p_ptr, _ETA)
+    _track(int(packing.scalar(p_ptr, _TRACK_KIND)), packing.vector(p_ptr, _OFFSETS), packing.vector(p_ptr, _DEPTHS),
+           packing.scalar(p_ptr, _WAVELENGTH), packing.scalar(p_ptr, _TABLE_DX), packing.matrix(p_ptr, _TABLE),
+           packing.int_vector(p_ptr, _WHEEL_RAIL), t, packing.speed(p_ptr), eta)
+    _accel(int(packing.scalar(p_ptr, _KINEMATICS)), packing.scalar(p_ptr, _GRAVITY),
+           packing.int_matrix(p_ptr, _BODY_DOF), packing.matrix(p_ptr, _BODY_PAR), packing.int_matrix(p_ptr, _EL_DOF),
+           packing.matrix(p_ptr, _EL_PAR), packing.int_matrix(p_ptr, _WHEEL_DOF), packing.matrix(p_ptr, _WHEEL_PAR),
+           packing.scalar(p_ptr, _HERTZ_G), numba.carray(y_ptr, n), eta, packing.vector(p_ptr, _P),
+           numba.carray(out_ptr, n))
 
 
 @numba.njit(cache=True)

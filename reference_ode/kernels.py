@@ -18,6 +18,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from reference_ode import packing
+from reference_ode.integrate import FIELD_SIGNATURE
 from wagon.contact import hertz_force, hertz_stiffness
 from wagon.model import BLOWUP_BOUND
 from wagon.track import irregularity, profile_irregularity
@@ -191,6 +193,53 @@ def rhs(sy, t, y, speed, out):
                      y, eta, out)
     else:
         _accel_exact(sy.minv, sy.gacc, sy.el_dof, sy.el_par, sy.wheel_dof, sy.hertz_g, y, eta, out)
+
+
+# The field as one compiled function of a packed parameter array (``reference_ode.packing``), for the adaptive
+# integrator that serves every family (``reference_ode.dop853``). The slots of ``pack``:
+_HERTZ_G, _DEPTH, _WAVELENGTH, _TRACK_KIND, _TABLE_DX = range(5)
+(_MINV, _GACC, _LIN_ROW, _LIN_COL, _LIN_K, _LIN_C, _WHEEL_DOF, _OFFSETS, _TABLE, _WHEEL_RAIL, _EL_DOF, _EL_PAR,
+ _ETA) = range(13)
+
+
+def pack(sy: System) -> np.ndarray:
+    """``sy`` as the parameter array of :func:`field_paper` and :func:`field_exact` (speed 0: set per call)."""
+    return packing.pack(
+        (sy.hertz_g, sy.depth, sy.wavelength, float(sy.track_kind), sy.table_dx),
+        (sy.minv, sy.gacc, sy.lin_row, sy.lin_col, sy.lin_k, sy.lin_c, sy.wheel_dof, sy.offsets, sy.table,
+         sy.wheel_rail, sy.el_dof, sy.el_par, np.zeros(sy.offsets.shape[0])),
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _packed_track(t, p_ptr):
+    """The rail height of every wheel at ``t`` into ``p``'s scratch, which it returns."""
+    eta = packing.vector(p_ptr, _ETA)
+    _track(int(packing.scalar(p_ptr, _TRACK_KIND)), packing.vector(p_ptr, _OFFSETS), packing.scalar(p_ptr, _DEPTH),
+           packing.scalar(p_ptr, _WAVELENGTH), packing.scalar(p_ptr, _TABLE_DX), packing.matrix(p_ptr, _TABLE),
+           packing.int_vector(p_ptr, _WHEEL_RAIL), t, packing.speed(p_ptr), eta)
+    return eta
+
+
+# ``fastmath={"afn"}`` as on the integrator's loop (``reference_ode.dop853``): the Hertz law's ``r ** 1.5`` as
+# ``r * sqrt(r)``, equal to rounding.
+@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
+def field_paper(t, y_ptr, p_ptr, out_ptr, n):
+    """``f(t, y)`` of paper kinematics on a packed :class:`System` (:func:`pack`)."""
+    eta = _packed_track(t, p_ptr)
+    _accel_paper(packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC), packing.int_vector(p_ptr, _LIN_ROW),
+                 packing.int_vector(p_ptr, _LIN_COL), packing.vector(p_ptr, _LIN_K), packing.vector(p_ptr, _LIN_C),
+                 packing.int_vector(p_ptr, _WHEEL_DOF), packing.scalar(p_ptr, _HERTZ_G), numba.carray(y_ptr, n), eta,
+                 numba.carray(out_ptr, n))
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
+def field_exact(t, y_ptr, p_ptr, out_ptr, n):
+    """``f(t, y)`` of exact planar kinematics on a packed :class:`System` (:func:`pack`)."""
+    eta = _packed_track(t, p_ptr)
+    _accel_exact(packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC), packing.int_matrix(p_ptr, _EL_DOF),
+                 packing.matrix(p_ptr, _EL_PAR), packing.int_vector(p_ptr, _WHEEL_DOF), packing.scalar(p_ptr, _HERTZ_G),
+                 numba.carray(y_ptr, n), eta, numba.carray(out_ptr, n))
 
 
 @numba.njit(cache=True, inline="always")

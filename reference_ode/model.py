@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from reference_ode import dop853, full, full_dop853, full_kernels, kernels
+from reference_ode import dop853, full, full_kernels, kernels, packing
 from reference_ode.matrices import GROUND, Matrices, Topology, assemble_topology, topology_of
 from reference_ode.newton import newton
 from wagon.layout import layout
@@ -221,11 +221,14 @@ class ReferenceModel(WagonShape):
         topo = full.topology_of(lay) if spatial else topology_of(lay)
         build = full.system_of if spatial else system_of
         object.__setattr__(self, "_kernels", full_kernels if spatial else kernels)
-        object.__setattr__(self, "_dop853", full_dop853 if spatial else dop853)
         object.__setattr__(self, "layout", lay)
         object.__setattr__(self, "track", track)
         object.__setattr__(self, "_topology", topo)
         object.__setattr__(self, "_system", build(topo, track, self.params, self.kinematics))
+        # the adaptive integrator's field of this family, on the system packed once (reference_ode.packing)
+        fields = (full_kernels.field,) * 2 if spatial else (kernels.field_paper, kernels.field_exact)
+        object.__setattr__(self, "_field", fields[self.kinematics == "exact"])
+        object.__setattr__(self, "_packed", (full_kernels.pack if spatial else kernels.pack)(self._system))
         object.__setattr__(self, "_flat", build(topo, track, self.params, self.kinematics, flat=True))
 
     # -- description -----------------------------------------------------------------
@@ -430,10 +433,10 @@ class ReferenceModel(WagonShape):
                     codes[r] = kernels.BLOWUP
         elif self.solver.method == "dop853-numba":
             t_end = float(t0) + float(duration)
-            codes = self._dop853.flow_rows(
-                self._system, y0s, float(t0), t_end,
-                self._dop853.wheel_entry_breaks(self._system, speed, float(t0), t_end),
-                speed, self.solver.rtol, self.solver.atol, out)
+            codes = dop853.flow_rows(
+                self._field, packing.with_speed(self._packed, speed), y0s, float(t0), t_end,
+                dop853.wheel_entry_breaks(self._system.offsets, speed, float(t0), t_end),
+                self.solver.rtol, self.solver.atol, out)
         else:
             n_steps, last = self._grid(float(duration), self.step_size(speed))
             codes = self._kernels.flow_rk4(
@@ -471,7 +474,8 @@ class ReferenceModel(WagonShape):
 
     def _simulate_dop853_numba(self, y0: np.ndarray, t_eval: np.ndarray, speed: float, t0: float) -> Trajectory:
         """Compiled adaptive DOP853 (``reference_ode.dop853``), stopping at wheel entries and at ``t_eval``."""
-        res = self._dop853.run(self._system, y0, t0, t_eval, speed, self.solver.rtol, self.solver.atol)
+        res = dop853.run(self._field, self._packed, self._system.offsets, y0, t0, t_eval, speed, self.solver.rtol,
+                         self.solver.atol)
         n_ok = res.y.shape[0]
         status, message = Status.SUCCESS, ""
         if res.code == kernels.BLOWUP:

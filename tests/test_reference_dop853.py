@@ -61,6 +61,13 @@ def oscillator(kinematics: int) -> kernels.System:
     )
 
 
+def _run(sy: kernels.System, y0: np.ndarray, t0: float, t_eval: np.ndarray, speed: float, rtol: float,
+         atol: float) -> dop853.Dop853Run:
+    """The compiled DOP853 on ``sy``'s field of its kinematics, packed as the reference model packs it."""
+    field = kernels.field_paper if sy.kinematics == kernels.PAPER else kernels.field_exact
+    return dop853.run(field, kernels.pack(sy), sy.offsets, y0, t0, t_eval, speed, rtol, atol)
+
+
 def oscillator_exact(t: np.ndarray) -> np.ndarray:
     """Analytic ``[x, x']`` from ``x(0) = 1, x'(0) = 0``, shape (len(t), 2)."""
     wd = OMEGA * math.sqrt(1.0 - ZETA**2)
@@ -99,7 +106,7 @@ def test_linear_oscillator_analytic(kinematics, rtol):
     sy = oscillator(kinematics)
     # irregular output times (not multiples of anything) over 10 periods
     t_eval = np.sort(np.random.default_rng(1).uniform(0.0, 5.0, 37))
-    res = dop853.run(sy, np.array([1.0, 0.0]), 0.0, t_eval, 1.0, rtol, rtol * 1e-2)
+    res = _run(sy, np.array([1.0, 0.0]), 0.0, t_eval, 1.0, rtol, rtol * 1e-2)
     assert res.code == kernels.OK and res.y.shape == (37, 2)
     err = np.abs(res.y - oscillator_exact(t_eval))
     # Displacement scale 1, velocity scale omega. The global error of a tolerance-controlled
@@ -115,7 +122,7 @@ def test_outputs_at_exact_times_and_edge_cases():
     y0 = np.array([1.0, 0.0])
     # t0 itself, a duplicate, and a time 1e-13 s after another (within rounding: no sliver step)
     t_eval = np.array([0.0, 0.3, 0.3, 0.3 + 1e-13, 1.7])
-    res = dop853.run(sy, y0, 0.0, t_eval, 1.0, 1e-10, 1e-12)
+    res = _run(sy, y0, 0.0, t_eval, 1.0, 1e-10, 1e-12)
     assert res.code == kernels.OK
     np.testing.assert_array_equal(res.y[0], y0)
     np.testing.assert_array_equal(res.y[1], res.y[2])
@@ -123,8 +130,8 @@ def test_outputs_at_exact_times_and_edge_cases():
     np.testing.assert_allclose(res.y, oscillator_exact(t_eval), rtol=0, atol=5e-10 * OMEGA)
     # a step that stops on an output starts the next from its own unshortened proposal:
     # dense outputs cost at most one extra step each
-    sparse = dop853.run(sy, y0, 0.0, np.array([5.0]), 1.0, 1e-10, 1e-12)
-    dense = dop853.run(sy, y0, 0.0, np.linspace(0.01, 5.0, 50), 1.0, 1e-10, 1e-12)
+    sparse = _run(sy, y0, 0.0, np.array([5.0]), 1.0, 1e-10, 1e-12)
+    dense = _run(sy, y0, 0.0, np.linspace(0.01, 5.0, 50), 1.0, 1e-10, 1e-12)
     assert dense.n_accepted <= sparse.n_accepted + 50
 
 
@@ -182,7 +189,7 @@ def test_blowup_and_failure_are_statuses(paper):
     # The samples before it are returned, none after.
     sy = oscillator(kernels.PAPER)._replace(lin_k=np.array([-(OMEGA**2)]), lin_c=np.zeros(1))
     t_eval = np.linspace(0.0, 0.3, 31)
-    res = dop853.run(sy, np.array([1.0, 0.0]), 0.0, t_eval, 1.0, 1e-10, 1e-12)
+    res = _run(sy, np.array([1.0, 0.0]), 0.0, t_eval, 1.0, 1e-10, 1e-12)
     assert res.code == kernels.BLOWUP
     t_cross = math.asinh(100.0 / OMEGA) / OMEGA
     assert res.y.shape[0] == np.count_nonzero(t_eval < t_cross)
