@@ -25,7 +25,7 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from mbs_models.exudyn.planar import reference_heights_m
+from mbs_models.exudyn.builder import reference_heights_m
 from mbs_models.exudyn.solver import DEFAULT_SOLVER, ChunkSolver, StepGrid
 from mbs_models.exudyn.spatial import _add_rigid_body, _add_tree
 from wagon.layout import layout

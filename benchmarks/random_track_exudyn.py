@@ -31,7 +31,7 @@ from typing import Any
 import exudyn as exu
 import numpy as np
 
-import mbs_models.exudyn.planar as planar
+import mbs_models.exudyn.builder as builder
 from comparison.pipeline.registry import build_model
 from mbs_models.exudyn.contact import ProfileSegments
 from mbs_models.exudyn.engine import build_model as build_exudyn
@@ -84,12 +84,12 @@ def harmonic_candidate(params) -> Iterator[int]:
     generated = generate_track(tr.spectrum, tr.seed, RANDOM_PROFILE_LENGTH_M, RANDOM_PROFILE_DX_M, band)
     HarmonicSum.harmonics = generated.vertical
     HarmonicSum.ramp_m = band[1]
-    saved = planar.ProfileSegments
-    planar.ProfileSegments = HarmonicSum
+    saved = builder.ProfileSegments
+    builder.ProfileSegments = HarmonicSum
     try:
         yield int(generated.vertical.amplitude.size)
     finally:
-        planar.ProfileSegments = saved
+        builder.ProfileSegments = saved
 
 
 def _run(model, t_eval: np.ndarray) -> tuple[np.ndarray, float]:

@@ -1,7 +1,7 @@
-"""What both Exudyn wagon systems share: ``n_copies`` independent wagons in one system, and their state I/O.
+"""What every Exudyn wagon system shares: ``n_copies`` independent wagons in one system, and their state I/O.
 
-:class:`mbs_models.exudyn.planar.PlanarSystem` and :class:`mbs_models.exudyn.spatial.SpatialSystem` build their
-bodies their own way; once built, each holds its ``MainSystem`` (``mbs``), the global ODE2 index of every copy's
+The vertical wagons (:class:`mbs_models.exudyn.builder.WagonSystem`: planar and spatial) and the lateral ones
+(:class:`mbs_models.exudyn.lateral.LateralSystem`) build their bodies their own way; once built, each holds its ``MainSystem`` (``mbs``), the global ODE2 index of every copy's
 coordinates (``_index``, shape ``(k, n_dof)``) and the sign of each of our coordinates against Exudyn's
 (``coordinate_signs``). The state I/O below is the one place where our convention meets Exudyn's.
 """

@@ -13,9 +13,10 @@ import math
 import exudyn as exu
 import numpy as np
 
+from mbs_models.exudyn.builder import LinearContact, WagonSystem
 from mbs_models.exudyn.contact import CONTACT_FUNCTIONS, check_profile_step
 from mbs_models.exudyn.lateral import ExudynLateralModel, build_lateral_model
-from mbs_models.exudyn.planar import LinearContact, PlanarSystem, check_planar
+from mbs_models.exudyn.planar import PlanarSystem, check_planar
 from mbs_models.exudyn.solver import (
     DEFAULT_SOLVER,
     GRID_TOLERANCE,
@@ -84,7 +85,7 @@ class ExudynModel(WagonShape):
         self.layout: Layout = layout(params, model)
         track = wagon_track(params, self.layout)
         # A layout with roll or lateral points (the full wagon) is built in 3D (mbs_models.exudyn.spatial).
-        self._system_type: type[PlanarSystem] | type[SpatialSystem] = (
+        self._system_type: type[WagonSystem] = (
             PlanarSystem if self.layout.is_planar else SpatialSystem
         )
         (check_spatial if self._system_type is SpatialSystem else check_planar)(self.layout, track)
@@ -100,7 +101,7 @@ class ExudynModel(WagonShape):
         )
 
     # -- systems ----------------------------------------------------------------------
-    def _system(self, n_copies: int, speed_m_s: float, flat_track: bool) -> PlanarSystem | SpatialSystem:
+    def _system(self, n_copies: int, speed_m_s: float, flat_track: bool) -> WagonSystem:
         linear = None
         contact = self.contact_function
         if contact == "linear":
@@ -201,7 +202,7 @@ class ExudynModel(WagonShape):
             )
         return check_static_equilibrium(eq, self.params, self.model)
 
-    def _failed_static(self, ps: PlanarSystem | SpatialSystem, message: str) -> StaticEquilibrium:
+    def _failed_static(self, ps: WagonSystem, message: str) -> StaticEquilibrium:
         """A failed equilibrium at the state Exudyn left (NaN forces and residual: no solution to measure)."""
         y = ps.get_state()[0]
         return StaticEquilibrium(
@@ -210,7 +211,7 @@ class ExudynModel(WagonShape):
         )
 
     @staticmethod
-    def _static_residual(ps: PlanarSystem | SpatialSystem, ss: exu.SimulationSettings) -> float:
+    def _static_residual(ps: WagonSystem, ss: exu.SimulationSettings) -> float:
         """Max-norm of Exudyn's own ODE2 right-hand side (forces) at the current state [N or N m]."""
         probe = exu.MainSolverStatic()
         ps.set_state(ps.get_state())  # initial := current, the state the probe initialises from
@@ -266,7 +267,7 @@ class ExudynModel(WagonShape):
         if isinstance(self.track, RandomTrack):
             self.track.check_reach(t_end_s, speed_m_s)
 
-    def _prime_track(self, ps: PlanarSystem | SpatialSystem, t: float) -> None:
+    def _prime_track(self, ps: WagonSystem, t: float) -> None:
         """The random track's profile segments for a solve from ``t`` (mbs_models.exudyn.contact.ProfileSegments)."""
         ps.prime_track(t)
 

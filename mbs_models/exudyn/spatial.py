@@ -57,24 +57,13 @@ the wagon can live in one system, so one integration carries a state and its per
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from mbs_models.exudyn.contact import (
-    ProfileSegments,
-    ProfileWheel,
-    WheelContact,
-    contact_user_function,
-    linear_spring_coefficients,
-)
-from mbs_models.exudyn.copies import ExudynCopies
-from mbs_models.exudyn.planar import LinearContact, reference_heights_m
+from mbs_models.exudyn.builder import BuiltBody, Ground, WagonSystem
 from mbs_models.exudyn.solver import silent_settings
-from wagon.layout import Layout, LayoutBody, Point
-from wagon.parameters import WagonParameters
+from wagon.layout import Contact, Layout, LayoutBody, Point, Suspension
 from wagon.track import CosineRail, CosineTrack, RandomTrack
 
 SpatialTrack = CosineTrack | RandomTrack
@@ -129,20 +118,9 @@ def is_tree(body: LayoutBody) -> bool:
 _RXYZ_INDEX = {"z": 1, "roll": 3, "pitch": 5}
 
 
-@dataclass(frozen=True)
-class _Body:
-    """Exudyn items of one wagon body: its node, its object, and where its coordinates sit in the node."""
-
-    node: exu.NodeIndex
-    object: exu.ObjectIndex
-    coordinate_index: tuple[int, ...]  # node coordinate of each of the body's coordinates, in state order
-    tree: bool
-    last_link: int = 0
-
-
 def _add_tree(
     mbs: exu.MainSystem, body: LayoutBody, height_m: float, gravity: float, _ground: exu.MarkerIndex
-) -> _Body:
+) -> BuiltBody:
     """The body as a kinematic tree in its own coordinates (joints in :data:`TREE_ORDER`, module docstring).
 
     Its inertia tensor is ``diag(J_roll, J_yaw, J_pitch)`` in Exudyn's body axes (x longitudinal, y
@@ -168,12 +146,12 @@ def _add_tree(
         linkCOMs=exu.Vector3DList([[0.0, 0.0, 0.0]] * n),
         linkMasses=[0.0] * (n - 1) + [body.mass_kg],
     ))
-    return _Body(node, tree, tuple(joints.index(c) for c in body.coordinates), tree=True, last_link=n - 1)
+    return BuiltBody(node, tree, tuple(joints.index(c) for c in body.coordinates), tree=True, last_link=n - 1)
 
 
 def _add_rigid_body(
     mbs: exu.MainSystem, body: LayoutBody, height_m: float, gravity: float, ground: exu.MarkerIndex
-) -> _Body:
+) -> BuiltBody:
     """The body as ``NodeRigidBodyRxyz`` + ``ObjectRigidBody``, every coordinate it lacks fixed to ground.
 
     Its free rotation (if any) is roll ``a`` or pitch ``b``. The constrained axes get the free axis'
@@ -194,177 +172,78 @@ def _add_rigid_body(
             mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[ground, mk]))
     centre = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=obj, localPosition=[0.0, 0.0, 0.0]))
     mbs.AddLoad(eii.LoadForceVector(markerNumber=centre, loadVector=[0.0, -body.mass_kg * gravity, 0.0]))
-    return _Body(node, obj, tuple(_RXYZ_INDEX[c] for c in body.coordinates), tree=False)
+    return BuiltBody(node, obj, tuple(_RXYZ_INDEX[c] for c in body.coordinates))
 
 
-@dataclass(frozen=True)
-class _CopyHandles:
-    """Exudyn indices of one wagon copy (they never leave this package)."""
+class SpatialSystem(WagonSystem):
+    """``n_copies`` independent 3D wagons in one Exudyn system (module docstring; the builder's family)."""
 
-    coordinates: tuple[int, ...]  # global ODE2 index of each DOF, in state order
-    contacts: tuple[exu.ObjectIndex, ...]
+    VERTICAL_CONTACT = True
+    TAG = "s"
 
+    check = staticmethod(check_spatial)
+    rails = staticmethod(contact_rails)
 
-class SpatialSystem(ExudynCopies):
-    """An assembled Exudyn system holding ``n_copies`` independent 3D wagons (interface of ``PlanarSystem``).
+    @staticmethod
+    def signs(layout: Layout) -> np.ndarray:
+        return np.array([SIGN[c] for b in layout.bodies for c in b.coordinates])
 
-    Owns the ``SystemContainer``, the ``MainSystem`` and the symbolic functions' expression trees (which
-    must outlive the system). Built fresh for each computation, so nothing mutable survives between model
-    calls.
-    """
+    def add_body(self, body: LayoutBody, height_m: float, gravity: float, ground: Ground) -> BuiltBody:
+        return (_add_tree if is_tree(body) else _add_rigid_body)(self.mbs, body, height_m, gravity, ground.coordinate)
 
-    def __init__(
-        self,
-        params: WagonParameters,
-        layout: Layout,
-        track: SpatialTrack,
-        *,
-        n_copies: int,
-        contact_function: str,
-        speed_m_s: float,
-        flat_track: bool,
-        linear_contact: LinearContact | None = None,
+    def _position(self, point: Point, heights: dict[str, float]) -> np.ndarray:
+        """Reference position ``(x, y, z)`` of a body point (Exudyn axes)."""
+        body = self.layout.body(point.body)
+        return np.array([body.s_m + point.s_m, heights[body.role], point.y_m])
+
+    def _marker(self, point: Point, bodies: dict[str, BuiltBody], ground: Ground) -> exu.MarkerIndex:
+        local = [point.s_m, 0.0, point.y_m]
+        if point.is_ground:
+            return self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground.object, localPosition=local))
+        body = bodies[point.body]
+        if body.tree:
+            return self.mbs.AddMarker(eii.MarkerKinematicTreeRigid(
+                objectNumber=body.object, linkNumber=body.last_link, localPosition=local
+            ))
+        return self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=body.object, localPosition=local))
+
+    def add_suspension(
+        self, sus: Suspension, bodies: dict[str, BuiltBody], heights: dict[str, float], ground: Ground
     ) -> None:
-        if contact_function == "linear" and linear_contact is None:
-            raise ValueError("contact_function='linear' needs the static contact state (linear_contact)")
-        if contact_function not in ("symbolic", "python", "linear"):
-            raise ValueError(f"contact_function: expected symbolic, python or linear, got {contact_function!r}")
-        check_spatial(layout, track)
-        self.layout = layout
-        self.n_dof = layout.n_dof
-        self.SC = exu.SystemContainer()
-        self.mbs = self.SC.AddSystem()
-        self._keep_alive: list[object] = []
-        mbs = self.mbs
-        ground = mbs.AddObject(eii.ObjectGround())
-        gravity = params.environment.gravity_m_per_s2
-        heights = reference_heights_m(params)
-        # flat track (statics, linearisation) is the cosine law at depth 0 on either kind of track
-        profile = isinstance(track, RandomTrack) and not flat_track
-        rails = None if isinstance(track, RandomTrack) else contact_rails(layout, track)
-        self._segments: ProfileSegments | None = None
-        if profile and contact_function == "symbolic":
-            wheels = tuple(self._profile_wheel(track, i, speed_m_s, params) for i in range(layout.n_wheels))
-            self._segments = ProfileSegments(wheels, tag=f"s{id(self):x}")
-            mbs.SetPreStepUserFunction(self._segments.pre_step)
-            self._keep_alive.append(self._segments)
-        #: Our sign of each DOF in state order (module docstring).
-        self.coordinate_signs = np.array([SIGN[c] for b in layout.bodies for c in b.coordinates])
+        # Markers [upper, lower] between bodies; [ground, upper] on ground, as in the planar system.
+        p_first, p_second = (sus.lower, sus.upper) if sus.lower.is_ground else (sus.upper, sus.lower)
+        m0, m1 = self._marker(p_first, bodies, ground), self._marker(p_second, bodies, ground)
+        p0 = np.array([p_first.s_m, 0.0, p_first.y_m]) if p_first.is_ground else self._position(p_first, heights)
+        d = self._position(p_second, heights) - p0  # reference offset: unstressed in the unloaded reference
+        self.mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
+            markerNumbers=[m0, m1],
+            stiffness=[0.0, sus.stiffness_n_per_m, 0.0],
+            damping=[0.0, sus.damping_n_s_per_m, 0.0],
+            offset=[float(v) for v in d],
+        ))
 
-        def position(point: Point) -> np.ndarray:
-            """Reference position ``(x, y, z)`` of a body point (Exudyn axes)."""
-            body = layout.body(point.body)
-            return np.array([body.s_m + point.s_m, heights[body.role], point.y_m])
+    def add_contact_connector(
+        self, contact: Contact, bodies: dict[str, BuiltBody], heights: dict[str, float], ground: Ground,
+        linear: tuple[float, float] | None,
+    ) -> exu.ObjectIndex:
+        # Ground at the wheel's reference contact point: the connector's y displacement is the
+        # contact point's upward displacement, -(z + y sin(phi)).
+        p = self._position(contact.point, heights)
+        mg = self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground.object, localPosition=[float(v) for v in p]))
+        mw = self._marker(contact.point, bodies, ground)
+        if linear is not None:
+            k, offset = linear
+            return self.mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
+                markerNumbers=[mg, mw], stiffness=[0.0, k, 0.0], damping=[0.0, 0.0, 0.0], offset=[0.0, offset, 0.0],
+            ))
+        return self.mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
+            markerNumbers=[mg, mw], stiffness=[0.0, 0.0, 0.0], damping=[0.0, 0.0, 0.0]
+        ))
 
-        ground_node = mbs.AddNode(eii.NodePointGround())
-        ground_coordinate = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
-
-        copies: list[tuple[dict[str, _Body], list[exu.ObjectIndex]]] = []
-        for _ in range(n_copies):
-            bodies: dict[str, _Body] = {}
-            for b in layout.bodies:
-                bodies[b.name] = (_add_tree if is_tree(b) else _add_rigid_body)(
-                    mbs, b, heights[b.role], gravity, ground_coordinate
-                )
-
-            def marker(point: Point, bodies: dict[str, _Body] = bodies) -> exu.MarkerIndex:
-                local = [point.s_m, 0.0, point.y_m]
-                if point.is_ground:
-                    return mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground, localPosition=local))
-                body = bodies[point.body]
-                if body.tree:
-                    return mbs.AddMarker(eii.MarkerKinematicTreeRigid(
-                        objectNumber=body.object, linkNumber=body.last_link, localPosition=local
-                    ))
-                return mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=body.object, localPosition=local))
-
-            for sus in layout.suspensions:
-                # Markers [upper, lower] between bodies; [ground, upper] on ground, as in the planar system.
-                p_first, p_second = (sus.lower, sus.upper) if sus.lower.is_ground else (sus.upper, sus.lower)
-                m0, m1 = marker(p_first), marker(p_second)
-                p0 = np.array([p_first.s_m, 0.0, p_first.y_m]) if p_first.is_ground else position(p_first)
-                d = position(p_second) - p0  # reference offset: the spring is unstressed in the unloaded reference
-                mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
-                    markerNumbers=[m0, m1],
-                    stiffness=[0.0, sus.stiffness_n_per_m, 0.0],
-                    damping=[0.0, sus.damping_n_s_per_m, 0.0],
-                    offset=[float(v) for v in d],
-                ))
-
-            contacts: list[exu.ObjectIndex] = []
-            for i, contact in enumerate(layout.contacts):
-                # Ground at the wheel's reference contact point: the connector's y displacement is the
-                # contact point's upward displacement, -(z + y sin(phi)).
-                p = position(contact.point)
-                mg = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground, localPosition=[float(v) for v in p]))
-                mw = marker(contact.point)
-                rail = rails[i] if rails is not None else None
-                wheel = WheelContact(
-                    # the wheel enters its rail's dip at V t = s_i + x_r (s + 0.0 == s exactly); the random
-                    # section starts at x = 0 (flat_track: the law at depth 0)
-                    offset_m=track.wheel_offsets_m[i] + (rail.start_m if rail is not None else 0.0),
-                    speed_m_s=speed_m_s,
-                    depth_m=0.0 if flat_track or rail is None else rail.depth_m,
-                    wavelength_m=rail.wavelength_m if rail is not None else 1.0,
-                    hertz_coefficient=params.hertz_coefficient,
-                    hertz_scale=contact.hertz_scale,
-                )
-                if contact_function == "linear":
-                    assert linear_contact is not None
-                    k, offset = linear_spring_coefficients(
-                        linear_contact.static_force_n[i],
-                        linear_contact.static_compression_m[i],
-                        linear_contact.tangent_stiffness_n_per_m[i],
-                    )
-                    co = mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
-                        markerNumbers=[mg, mw], stiffness=[0.0, k, 0.0], damping=[0.0, 0.0, 0.0],
-                        offset=[0.0, offset, 0.0],
-                    ))
-                else:
-                    co = mbs.AddObject(eii.ObjectConnectorCartesianSpringDamper(
-                        markerNumbers=[mg, mw], stiffness=[0.0, 0.0, 0.0], damping=[0.0, 0.0, 0.0]
-                    ))
-                    uf = contact_user_function(
-                        mbs, co, contact_function, self._profile_wheel(track, i, speed_m_s, params) if profile
-                        else wheel, segments=self._segments, index=i, vertical=True)
-                    self._keep_alive.append(uf)
-                    mbs.SetObjectParameter(co, "springForceUserFunction", uf)
-                contacts.append(co)
-            copies.append((bodies, contacts))
-
-        mbs.Assemble()
-        handles = []
-        for bodies, contacts in copies:
-            coords: list[int] = []
-            for b in layout.bodies:
-                ltg = list(mbs.systemData.GetNodeLTGODE2(bodies[b.name].node))
-                coords += [ltg[i] for i in bodies[b.name].coordinate_index]
-            handles.append(_CopyHandles(coordinates=tuple(coords), contacts=tuple(contacts)))
-        self._handles = tuple(handles)
-        self._index = np.array([h.coordinates for h in handles], dtype=int)  # (k, n_dof)
-        self.n_ode2 = int(mbs.systemData.ODE2Size())
-
-    def _profile_wheel(self, track: RandomTrack, i: int, speed_m_s: float, params: WagonParameters) -> ProfileWheel:
-        """Contact ``i`` on its rail of the random track's stored profile (the grid values the reference reads)."""
-        return ProfileWheel(
-            offset_m=track.wheel_offsets_m[i],
-            speed_m_s=speed_m_s,
-            dx_m=track.profile.dx_m,
-            values_m=track.profile.rail_m(track.wheel_rails[i]),
-            hertz_coefficient=params.hertz_coefficient,
-            hertz_scale=self.layout.contacts[i].hertz_scale,
-        )
-
-    def contact_forces(self) -> np.ndarray:
-        """Wheel-rail forces [N] of the current state as Exudyn computes them, shape (k, n_wheels).
-
-        The connector's force is ``(0, -F_w, 0)`` (it returns minus the force it applies to the wheel).
-        """
-        out = np.empty((self.n_copies, self.layout.n_wheels))
-        for j, h in enumerate(self._handles):
-            for i, co in enumerate(h.contacts):
-                out[j, i] = -float(self.mbs.GetObjectOutput(co, exu.OutputVariableType.Force)[1])
-        return out
+    @staticmethod
+    def wheel_force(output: object) -> float:
+        # the connector's force is (0, -F_w, 0) (it returns minus the force it applies to the wheel)
+        return -float(output[1])
 
     def linear_matrices(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``M, K, D`` of our coordinates about state ``y`` (2 n_dof,) of copy 0, from Exudyn's own equations.
