@@ -293,11 +293,13 @@ def _tangent_profile_row(size: FullSize, shots: dict[str, _Shot]) -> Row:
     t0 = 2.0
     Y = np.eye(n2)
     from benchmarks.tangent_parts import loop_jacobian, loop_rhs, loop_stage
+    from reference_ode import packing
 
     calls, repeats = size.profile_calls, size.profile_repeats
     rhs_ns = _best_ns(loop_rhs, (sy, y, t0, h, v, calls), calls, repeats)
     jac_ns = _best_ns(loop_jacobian, (sy, y, t0, h, v, calls), calls, repeats)
-    stage_ns = _best_ns(loop_stage, (sy, y, Y, t0, h, v, calls), calls, repeats)
+    stage_ns = _best_ns(loop_stage, (m._field_and_jacobian, packing.with_speed(m._packed, v), y, Y, t0, h, calls),
+                        calls, repeats)
     product_ns = stage_ns - rhs_ns - jac_ns
     period_s = m.track.period(v)
     m.flow_tangent(y, 0.0, 0.001, v, Y)  # compiled or loaded, untimed
@@ -331,7 +333,7 @@ def _tangent_profile_row(size: FullSize, shots: dict[str, _Shot]) -> Row:
         f"{product_ns:.0f} ns] + the RK4 update of y and Q {update_ns:.0f} ns; shares of the step: right-hand "
         f"side {pct(4 * rhs_ns)}, Jacobian assembly {pct(4 * jac_ns)}, product {pct(4 * product_ns)}, update "
         f"{pct(update_ns)}. The parts: compiled loops of {calls} calls of full_kernels.rhs, _jacobian and "
-        "_tangent_stage (rhs + _jacobian + the product) at the static state, best of "
+        "the tangent RK4's stage (field_and_jacobian + the product) at the static state, best of "
         f"{repeats}; the product is the stage minus the other two.",
     )  # fmt: skip
 

@@ -24,9 +24,9 @@ so frequent outputs do not shrink the steps.
 
 One loop serves every vertical family: the right-hand side is a compiled
 function of :data:`reference_ode.integrate.FIELD_SIGNATURE` on its system packed
-into one parameter array (:mod:`reference_ode.packing`; ``kernels.field_paper``,
-``kernels.field_exact``, ``full_kernels.field``), as the lateral family's RK4
-takes it. Measured against the two copies per family it replaced (the field
+into one parameter array (:mod:`reference_ode.packing`; ``kernels.field_paper_afn``,
+``kernels.field_exact_afn``, ``full_kernels.field_afn``), as the RK4 of
+:mod:`reference_ode.integrate` takes it. Measured against the two copies per family it replaced (the field
 written in place in each): the same states to the bit, and 10 s at 40 km/h,
 rtol 5e-9, in 0.022 s instead of 0.026 (quarter, paper), 0.046 instead of 0.050
 (half, exact), 0.171 instead of 0.291 (full, exact). The same loop with the
@@ -572,7 +572,7 @@ def run(
     Parameters
     ----------
     f : numba cfunc of ``reference_ode.integrate.FIELD_SIGNATURE``
-        The right-hand side (``kernels.field_paper``, ``kernels.field_exact``, ``full_kernels.field``).
+        The right-hand side (``kernels.field_paper_afn``, ``kernels.field_exact_afn``, ``full_kernels.field_afn``).
     p : ndarray
         Its packed system (:mod:`reference_ode.packing`); the speed is set here, on a copy.
     offsets_m : ndarray, shape (nw,)

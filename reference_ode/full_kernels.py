@@ -1,9 +1,10 @@
-"""Compiled (numba) right-hand side, exact Jacobian, RK4 and tangent flow of a spatial wagon (docs/model.md §2.5).
+"""Compiled (numba) right-hand side and exact Jacobian of a spatial wagon (docs/model.md §2.5).
 
 The full 3D wagon's equations (:mod:`reference_ode.full`) on a :class:`FullSystem`, beside the planar
 kernels of :mod:`reference_ode.kernels` and with the same entry points and signatures (``rhs``,
-``jacobian``, ``contact_forces``, ``accelerations``, ``simulate_rk4``, ``flow_rk4``,
-``flow_tangent_rk4``), so :class:`reference_ode.model.ReferenceModel` runs either through one code path.
+``jacobian``, ``contact_forces``, ``contact_forces_at``, ``accelerations``, ``pack`` and the packed fields
+``field``, ``field_afn``, ``field_and_jacobian``), so :class:`reference_ode.model.ReferenceModel` runs either
+through one code path, on the integrators every family shares.
 What the two share comes from there: the status codes, the output-grid tolerance, the blow-up test, the
 compiled Hertz law of ``wagon.contact`` and each wheel's rail input (``kernels._wheel_eta``: the cosine formula
 or the stored random profile of ``wagon.track``).
@@ -199,35 +200,67 @@ def rhs(sy, t, y, speed, out):
            sy.hertz_g, y, eta, P, out)
 
 
-# The field as one compiled function of a packed parameter array (``reference_ode.packing``), for the adaptive
-# integrator that serves every family (``reference_ode.dop853``). The slots of ``pack``:
+# The field as one compiled function of a packed parameter array (``reference_ode.packing``), for the integrators
+# that serve every family (``reference_ode.integrate``'s RK4, ``reference_ode.dop853``). The slots of ``pack``:
 _KINEMATICS, _GRAVITY, _HERTZ_G, _WAVELENGTH, _TRACK_KIND, _TABLE_DX = range(6)
-(_BODY_DOF, _BODY_PAR, _EL_DOF, _EL_PAR, _WHEEL_DOF, _WHEEL_PAR, _OFFSETS, _DEPTHS, _TABLE, _WHEEL_RAIL, _ETA,
- _P) = range(12)
+(_MINV, _BODY_DOF, _BODY_PAR, _EL_DOF, _EL_PAR, _WHEEL_DOF, _WHEEL_PAR, _OFFSETS, _DEPTHS, _TABLE, _WHEEL_RAIL, _ETA,
+ _ETA_AT, _P, _DPQ, _DPV, _MQ) = range(17)
 
 
 def pack(sy: FullSystem) -> np.ndarray:
-    """``sy`` as the parameter array of :func:`field` (speed 0: ``packing.with_speed``)."""
+    """``sy`` as the parameter array of this module's fields (speed 0: set per call, ``packing.with_speed``)."""
+    n = sy.minv.shape[0]
     return packing.pack(
         (float(sy.kinematics), sy.gravity, sy.hertz_g, sy.wavelength, float(sy.track_kind), sy.table_dx),
-        (sy.body_dof, sy.body_par, sy.el_dof, sy.el_par, sy.wheel_dof, sy.wheel_par, sy.offsets, sy.depths,
-         sy.table, sy.wheel_rail, np.zeros(sy.offsets.shape[0]), np.zeros(sy.minv.shape[0])),
+        (sy.minv, sy.body_dof, sy.body_par, sy.el_dof, sy.el_par, sy.wheel_dof, sy.wheel_par, sy.offsets, sy.depths,
+         sy.table, sy.wheel_rail, np.zeros(sy.offsets.shape[0]), np.full(1, np.nan), np.zeros(n), np.zeros((n, n)),
+         np.zeros((n, n)), np.zeros(n)),
     )
 
 
-# ``fastmath={"afn"}`` as on the integrator's loop (``reference_ode.dop853``).
-@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
-def field(t, y_ptr, p_ptr, out_ptr, n):
-    """``f(t, y)`` on a packed :class:`FullSystem` (:func:`pack`)."""
+@numba.njit(cache=True, inline="always")
+def _packed_system(p_ptr):
+    """The :class:`FullSystem` whose arrays are views of ``p`` (:func:`pack`)."""
+    return FullSystem(int(packing.scalar(p_ptr, _KINEMATICS)), packing.vector(p_ptr, _MINV),
+                      packing.scalar(p_ptr, _GRAVITY), packing.int_matrix(p_ptr, _BODY_DOF),
+                      packing.matrix(p_ptr, _BODY_PAR), packing.int_matrix(p_ptr, _EL_DOF),
+                      packing.matrix(p_ptr, _EL_PAR), packing.int_matrix(p_ptr, _WHEEL_DOF),
+                      packing.matrix(p_ptr, _WHEEL_PAR), packing.scalar(p_ptr, _HERTZ_G),
+                      packing.vector(p_ptr, _OFFSETS), packing.vector(p_ptr, _DEPTHS),
+                      packing.scalar(p_ptr, _WAVELENGTH), int(packing.scalar(p_ptr, _TRACK_KIND)),
+                      packing.scalar(p_ptr, _TABLE_DX), packing.matrix(p_ptr, _TABLE),
+                      packing.int_vector(p_ptr, _WHEEL_RAIL))
+
+
+# The field reads its arrays straight from ``p`` (not through :func:`_packed_system`): an evaluation is then the
+# arithmetic alone (``reference_ode.packing``).
+@numba.njit(cache=True, inline="always")
+def _field(t, y_ptr, p_ptr, out_ptr, n):
     eta = packing.vector(p_ptr, _ETA)
-    _track(int(packing.scalar(p_ptr, _TRACK_KIND)), packing.vector(p_ptr, _OFFSETS), packing.vector(p_ptr, _DEPTHS),
-           packing.scalar(p_ptr, _WAVELENGTH), packing.scalar(p_ptr, _TABLE_DX), packing.matrix(p_ptr, _TABLE),
-           packing.int_vector(p_ptr, _WHEEL_RAIL), t, packing.speed(p_ptr), eta)
+    at = packing.vector(p_ptr, _ETA_AT)
+    if t != at[0]:  # the rail heights at the scratch's time are these (``kernels._packed_track``)
+        _track(int(packing.scalar(p_ptr, _TRACK_KIND)), packing.vector(p_ptr, _OFFSETS),
+               packing.vector(p_ptr, _DEPTHS), packing.scalar(p_ptr, _WAVELENGTH), packing.scalar(p_ptr, _TABLE_DX),
+               packing.matrix(p_ptr, _TABLE), packing.int_vector(p_ptr, _WHEEL_RAIL), t, packing.speed(p_ptr), eta)
+        at[0] = t
     _accel(int(packing.scalar(p_ptr, _KINEMATICS)), packing.scalar(p_ptr, _GRAVITY),
            packing.int_matrix(p_ptr, _BODY_DOF), packing.matrix(p_ptr, _BODY_PAR), packing.int_matrix(p_ptr, _EL_DOF),
            packing.matrix(p_ptr, _EL_PAR), packing.int_matrix(p_ptr, _WHEEL_DOF), packing.matrix(p_ptr, _WHEEL_PAR),
            packing.scalar(p_ptr, _HERTZ_G), numba.carray(y_ptr, n), eta, packing.vector(p_ptr, _P),
            numba.carray(out_ptr, n))
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def field(t, y_ptr, p_ptr, out_ptr, n):
+    """``f(t, y)`` on a packed :class:`FullSystem` (:func:`pack`), IEEE arithmetic (the RK4's)."""
+    _field(t, y_ptr, p_ptr, out_ptr, n)
+
+
+# ``fastmath={"afn"}``, the adaptive integrator's (``reference_ode.dop853``).
+@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
+def field_afn(t, y_ptr, p_ptr, out_ptr, n):
+    """:func:`field` with approximate library functions (the compiled DOP853's)."""
+    _field(t, y_ptr, p_ptr, out_ptr, n)
 
 
 @numba.njit(cache=True)
@@ -240,6 +273,13 @@ def contact_forces(sy, t, y, speed, out):
         eta = _wheel_eta(sy.track_kind, sy.offsets[i], sy.depths[i], sy.wavelength, sy.table_dx, sy.table,
                          sy.wheel_rail[i], t, speed)
         out[i] = sy.wheel_par[i, 2] * _hertz_force(u - eta, sy.hertz_g)
+
+
+@numba.njit(cache=True)
+def contact_forces_at(sy, t, ys, speed, out):
+    """Wheel-rail forces [N] of each sampled state into ``out``, shape (k, nw); ``t`` (k,), ``ys`` (k, 2n)."""
+    for i in range(ys.shape[0]):
+        contact_forces(sy, t[i], ys[i], speed, out[i])
 
 
 @numba.njit(cache=True)
@@ -389,170 +429,15 @@ def jacobian(sy, t, y, speed, out):
     _jacobian(sy, t, y, speed, out, P, dPq, dPv, mq)
 
 
-@numba.njit(cache=True)
-def _advance(kin, gravity, body_dof, body_par, el_dof, el_par, wheel_dof, wheel_par, hertz_g, offsets, depths,
-             wavelength, track_kind, table_dx, table, wheel_rail, speed, t_start, h, n_steps, y, work, eta, P):
-    """``n_steps`` RK4 steps of ``h`` from ``t_start``, ``y`` updated in place; True on blow-up.
-
-    ``work`` is scratch of shape (6, 2n), ``eta`` (nw,), ``P`` (n,). The fields of :class:`FullSystem`
-    come as separate arrays, as in the planar loops (``reference_ode.kernels``: reading them out of the
-    named tuple inside the loop costs a reference-count round trip each time).
-    """
-    m = y.shape[0]
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    for step in range(n_steps):
-        t = t_start + step * h
-        _track(track_kind, offsets, depths, wavelength, table_dx, table, wheel_rail, t, speed, eta)
-        _accel(kin, gravity, body_dof, body_par, el_dof, el_par, wheel_dof, wheel_par, hertz_g, y, eta, P, k1)
-        for i in range(m):
-            tmp[i] = y[i] + 0.5 * h * k1[i]
-        _track(track_kind, offsets, depths, wavelength, table_dx, table, wheel_rail, t + 0.5 * h, speed, eta)
-        _accel(kin, gravity, body_dof, body_par, el_dof, el_par, wheel_dof, wheel_par, hertz_g, tmp, eta, P, k2)
-        for i in range(m):
-            tmp[i] = y[i] + 0.5 * h * k2[i]
-        _accel(kin, gravity, body_dof, body_par, el_dof, el_par, wheel_dof, wheel_par, hertz_g, tmp, eta, P, k3)
-        for i in range(m):
-            tmp[i] = y[i] + h * k3[i]
-        _track(track_kind, offsets, depths, wavelength, table_dx, table, wheel_rail, t + h, speed, eta)
-        _accel(kin, gravity, body_dof, body_par, el_dof, el_par, wheel_dof, wheel_par, hertz_g, tmp, eta, P, k4)
-        for i in range(m):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if is_blowup(y):
-            return True
-    return False
-
-
-@numba.njit(cache=True)
-def advance(sy, speed, t_start, h, n_steps, y, work, eta):
-    """``n_steps`` RK4 steps of ``h`` from ``t_start`` on ``y`` (in place); True on blow-up."""
-    P = np.empty(sy.minv.shape[0])
-    return _advance(sy.kinematics, sy.gravity, sy.body_dof, sy.body_par, sy.el_dof, sy.el_par, sy.wheel_dof,
-                    sy.wheel_par, sy.hertz_g, sy.offsets, sy.depths, sy.wavelength, sy.track_kind, sy.table_dx,
-                    sy.table, sy.wheel_rail, speed, t_start, h, n_steps, y, work, eta, P)
-
-
-@numba.njit(cache=True)
-def simulate_rk4(sy, y0, t0, h, t_eval, speed, out_y, out_f):
-    """RK4 on the grid ``t0 + k h``; states at ``t_eval`` into ``out_y`` (as ``kernels.simulate_rk4``)."""
-    m = y0.shape[0]
-    y = y0.copy()
-    part = np.empty(m)
-    work = np.empty((6, m))
-    eta = np.empty(sy.offsets.shape[0])
-    k = 0
-    if is_blowup(y):
-        return 0, BLOWUP
-    for j in range(t_eval.shape[0]):
-        te = t_eval[j]
-        k_target = int(math.floor((te - t0) / h + GRID_TOL))
-        if k_target > k:
-            if advance(sy, speed, t0 + k * h, h, k_target - k, y, work, eta):
-                return j, BLOWUP
-            k = k_target
-        dt = te - (t0 + k * h)
-        if dt > GRID_TOL * h:
-            part[:] = y
-            if advance(sy, speed, t0 + k * h, dt, 1, part, work, eta):
-                return j, BLOWUP
-            out_y[j, :] = part
-        else:
-            out_y[j, :] = y
-        contact_forces(sy, te, out_y[j], speed, out_f[j])
-    return t_eval.shape[0], OK
-
-
-@numba.njit(cache=True)
-def flow_rk4(sy, y0s, t0, h, n_steps, last_dt, speed, out):
-    """Flow each row of ``y0s`` (k, 2n) over ``n_steps`` steps of ``h`` then one of ``last_dt`` (if > 0)."""
-    nrow, m = y0s.shape
-    status = np.zeros(nrow, dtype=np.int64)
-    y = np.empty(m)
-    work = np.empty((6, m))
-    eta = np.empty(sy.offsets.shape[0])
-    for r in range(nrow):
-        y[:] = y0s[r]
-        bad = is_blowup(y) or advance(sy, speed, t0, h, n_steps, y, work, eta)
-        if not bad and last_dt > 0.0:
-            bad = advance(sy, speed, t0 + n_steps * h, last_dt, 1, y, work, eta)
-        if bad:
-            status[r] = BLOWUP
-            out[r, :] = np.nan
-        else:
-            out[r, :] = y
-    return status
-
-
-@numba.njit(cache=True)
-def _tangent_stage(sy, t, y, Y, speed, J, ky, KY, P, dPq, dPv, mq):
-    """``ky = f(t, y)`` and ``KY = J Y``; ``J = [[0, I], [A, B]]``, so the upper half of ``J Y`` is a copy."""
-    rhs(sy, t, y, speed, ky)
-    _jacobian(sy, t, y, speed, J, P, dPq, dPv, mq)
-    m, p = Y.shape
-    n = m // 2
-    for i in range(n):
-        for c in range(p):
-            KY[i, c] = Y[n + i, c]
-    for i in range(n, m):
-        for c in range(p):
-            KY[i, c] = 0.0
-        for j in range(m):
-            a = J[i, j]
-            if a != 0.0:
-                for c in range(p):
-                    KY[i, c] += a * Y[j, c]
-
-
-@numba.njit(cache=True)
-def flow_tangent_rk4(sy, y0, Q0, t0, h, n_steps, last_dt, speed):
-    """RK4 on the state and ``Q' = J(t, y) Q`` together (as ``kernels.flow_tangent_rk4``).
-
-    Returns ``(y1, Q1, status)``.
-    """
-    m = y0.shape[0]
-    n = m // 2
-    p = Q0.shape[1]
-    y = y0.copy()
-    Y = Q0.copy()
-    J = np.empty((m, m))
-    P, dPq, dPv, mq = jacobian_scratch(n)
-    ty = np.empty(m)
-    TY = np.empty((m, p))
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    K1 = np.empty((m, p))
-    K2 = np.empty((m, p))
-    K3 = np.empty((m, p))
-    K4 = np.empty((m, p))
-    total = n_steps + (1 if last_dt > 0.0 else 0)
-    for step in range(total):
-        if step < n_steps:
-            t = t0 + step * h
-            hh = h
-        else:
-            t = t0 + n_steps * h
-            hh = last_dt
-        _tangent_stage(sy, t, y, Y, speed, J, k1, K1, P, dPq, dPv, mq)
-        for i in range(m):
-            ty[i] = y[i] + 0.5 * hh * k1[i]
-            for c in range(p):
-                TY[i, c] = Y[i, c] + 0.5 * hh * K1[i, c]
-        _tangent_stage(sy, t + 0.5 * hh, ty, TY, speed, J, k2, K2, P, dPq, dPv, mq)
-        for i in range(m):
-            ty[i] = y[i] + 0.5 * hh * k2[i]
-            for c in range(p):
-                TY[i, c] = Y[i, c] + 0.5 * hh * K2[i, c]
-        _tangent_stage(sy, t + 0.5 * hh, ty, TY, speed, J, k3, K3, P, dPq, dPv, mq)
-        for i in range(m):
-            ty[i] = y[i] + hh * k3[i]
-            for c in range(p):
-                TY[i, c] = Y[i, c] + hh * K3[i, c]
-        _tangent_stage(sy, t + hh, ty, TY, speed, J, k4, K4, P, dPq, dPv, mq)
-        for i in range(m):
-            y[i] += hh / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            for c in range(p):
-                Y[i, c] += hh / 6.0 * (K1[i, c] + 2.0 * K2[i, c] + 2.0 * K3[i, c] + K4[i, c])
-        if is_blowup(y) or not np.all(np.isfinite(Y)):
-            return y, Y, BLOWUP
-    return y, Y, OK
+# Defined last: a cfunc compiles where it is defined, so the functions it calls must exist above it.
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def field_and_jacobian(t, y_ptr, p_ptr, out_ptr, n):
+    """The field then its exact Jacobian, row-major (``n + n n`` values: ``reference_ode.integrate``), by
+    :func:`rhs` and :func:`_jacobian` on the packed :class:`FullSystem` (its scratch in ``p`` too)."""
+    sy = _packed_system(p_ptr)
+    speed = packing.speed(p_ptr)
+    y = numba.carray(y_ptr, n)
+    out = numba.carray(out_ptr, n + n * n)
+    rhs(sy, t, y, speed, out[:n])
+    _jacobian(sy, t, y, speed, out[n:].reshape((n, n)), packing.vector(p_ptr, _P), packing.matrix(p_ptr, _DPQ),
+              packing.matrix(p_ptr, _DPV), packing.vector(p_ptr, _MQ))

@@ -56,8 +56,13 @@ EVENT_MAX_ITER = 60
 MAX_SPLITS = 8
 
 
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def no_kinks(t, y_ptr, p_ptr, out_ptr, n):
+    """The kink function of a system without kinks (``p[0] = 0``): never called, there being none to evaluate."""
+
+
 @numba.njit(cache=True)
-def _rk4(f, t, y, p, h, out, k1, k2, k3, k4, tmp):
+def rk4_step(f, t, y, p, h, out, k1, k2, k3, k4, tmp):
     n = y.size
     f(t, y.ctypes, p.ctypes, k1.ctypes, n)
     for i in range(n):
@@ -114,7 +119,7 @@ def _rk4_tangent(fjac, t, y, Q, p, h, out, Qout, w, tw, fj):
     """One RK4 step of the state and of its tangent vectors ``Q`` (n, m): the augmented system's RK4, which is
     the derivative of the state's RK4 map; every stage one evaluation of the field with its Jacobian (``fjac``
     writes both into ``fj``, shape (n + n n,)). ``tw``: scratch, shape (6, n, max(n, m)) (four stages and a
-    stage's tangent). The state's stages are the field's, so ``out`` is :func:`_rk4`'s step to the bit."""
+    stage's tangent). The state's stages are the field's, so ``out`` is :func:`rk4_step`'s step to the bit."""
     n = y.size
     m = Q.shape[1]
     k1, k2, k3, k4, tmp = w[0], w[1], w[2], w[3], w[4]
@@ -169,7 +174,7 @@ def _first_crossing(f, kink, n_kinks, t, y, p, h, y_end, g, w):
             side = 0
             for _ in range(EVENT_MAX_ITER):
                 theta = (a * gb - b * ga) / (gb - ga)
-                _rk4(f, t, y, p, theta, trial, k1, k2, k3, k4, tmp)
+                rk4_step(f, t, y, p, theta, trial, k1, k2, k3, k4, tmp)
                 kink(t + theta, trial.ctypes, p.ctypes, gt.ctypes, y.size)
                 gm = gt[i]
                 if (gm > 0.0) == (gb > 0.0):
@@ -199,12 +204,12 @@ def step(f, kink, n_kinks, t, y, p, h, out, w, g):
     tc = t
     left = h
     for _ in range(MAX_SPLITS):
-        _rk4(f, tc, cur, p, left, out, k1, k2, k3, k4, tmp)
+        rk4_step(f, tc, cur, p, left, out, k1, k2, k3, k4, tmp)
         i, theta = _first_crossing(f, kink, n_kinks, tc, cur, p, left, out, g, w)
         if i < 0:
             return
         if theta > 0.0:
-            _rk4(f, tc, cur, p, theta, out, k1, k2, k3, k4, tmp)
+            rk4_step(f, tc, cur, p, theta, out, k1, k2, k3, k4, tmp)
             cur[:] = out
         p[1 + i] = 1.0 - p[1 + i]
         tc += theta
@@ -212,7 +217,7 @@ def step(f, kink, n_kinks, t, y, p, h, out, w, g):
         if left <= EVENT_TOL * h:
             out[:] = cur
             return
-    _rk4(f, tc, cur, p, left, out, k1, k2, k3, k4, tmp)
+    rk4_step(f, tc, cur, p, left, out, k1, k2, k3, k4, tmp)
     set_flags(kink, n_kinks, tc + left, out, p, g)
 
 
@@ -306,8 +311,8 @@ def flow_rows(f, kink, p0, y0s, t0, h, n_steps, last, out):
         p = p0.copy()
         y[:] = y0s[r]
         set_flags(kink, n_kinks, t0, y, p, g)
-        ok = True
-        for k in range(n_steps):
+        ok = not _blown(y)
+        for k in range(n_steps if ok else 0):
             step(f, kink, n_kinks, t0 + k * h, y, p, h, nxt, w, g)
             y[:] = nxt
             if _blown(y):
@@ -349,6 +354,6 @@ def flow_tangent(f, fjac, kink, p0, y0, Q0, t0, h, n_steps, last):
         step_tangent(f, fjac, kink, n_kinks, t0 + k * h, y, Q, p, hk, nxt, Qn, w, g, tw, fj, Qc)
         y[:] = nxt
         Q[:, :] = Qn
-        if _blown(y):
+        if _blown(y) or not np.all(np.isfinite(Q)):
             return y, Q, BLOWUP
     return y, Q, OK

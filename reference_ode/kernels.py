@@ -1,8 +1,10 @@
-"""Compiled (numba) right-hand sides, Jacobians and fixed-step RK4 loops.
+"""Compiled (numba) right-hand sides and Jacobians of the planar wagons, and the vertical wagons' sample loop.
 
 Everything here works on a :class:`System`, a named tuple of arrays built once
-per model by :func:`reference_ode.model.make_system`, and writes into arrays the
-caller provides, so the step loops allocate nothing. The wheel-rail law and the
+per model by :func:`reference_ode.model.make_system`, or on the same system packed
+into one parameter array (:func:`pack`) for the compiled fields the integrators take
+(``field_paper``, ``field_exact`` and their ``_afn`` twins, ``field_and_jacobian``:
+``reference_ode.integrate``, ``reference_ode.dop853``). The wheel-rail law and the
 irregularity are the shared definitions of ``wagon.contact`` and
 ``wagon.track``, compiled here, not re-typed.
 
@@ -19,7 +21,7 @@ import numba
 import numpy as np
 
 from reference_ode import packing
-from reference_ode.integrate import FIELD_SIGNATURE
+from reference_ode.integrate import FIELD_SIGNATURE, rk4_step
 from wagon.contact import hertz_force, hertz_stiffness
 from wagon.model import BLOWUP_BOUND
 from wagon.track import irregularity, profile_irregularity
@@ -195,37 +197,57 @@ def rhs(sy, t, y, speed, out):
         _accel_exact(sy.minv, sy.gacc, sy.el_dof, sy.el_par, sy.wheel_dof, sy.hertz_g, y, eta, out)
 
 
-# The field as one compiled function of a packed parameter array (``reference_ode.packing``), for the adaptive
-# integrator that serves every family (``reference_ode.dop853``). The slots of ``pack``:
-_HERTZ_G, _DEPTH, _WAVELENGTH, _TRACK_KIND, _TABLE_DX = range(5)
-(_MINV, _GACC, _LIN_ROW, _LIN_COL, _LIN_K, _LIN_C, _WHEEL_DOF, _OFFSETS, _TABLE, _WHEEL_RAIL, _EL_DOF, _EL_PAR,
- _ETA) = range(13)
+# The field as one compiled function of a packed parameter array (``reference_ode.packing``), for the integrators
+# that serve every family (``reference_ode.integrate``'s RK4, ``reference_ode.dop853``). The slots of ``pack``:
+_KINEMATICS, _HERTZ_G, _DEPTH, _WAVELENGTH, _TRACK_KIND, _TABLE_DX = range(6)
+(_MINV, _GACC, _MC, _MK, _LIN_ROW, _LIN_COL, _LIN_K, _LIN_C, _WHEEL_DOF, _OFFSETS, _TABLE, _WHEEL_RAIL, _EL_DOF,
+ _EL_PAR, _ETA, _ETA_AT) = range(16)
 
 
 def pack(sy: System) -> np.ndarray:
-    """``sy`` as the parameter array of :func:`field_paper` and :func:`field_exact` (speed 0: set per call)."""
+    """``sy`` as the parameter array of this module's fields (speed 0: set per call, ``packing.with_speed``)."""
     return packing.pack(
-        (sy.hertz_g, sy.depth, sy.wavelength, float(sy.track_kind), sy.table_dx),
-        (sy.minv, sy.gacc, sy.lin_row, sy.lin_col, sy.lin_k, sy.lin_c, sy.wheel_dof, sy.offsets, sy.table,
-         sy.wheel_rail, sy.el_dof, sy.el_par, np.zeros(sy.offsets.shape[0])),
+        (float(sy.kinematics), sy.hertz_g, sy.depth, sy.wavelength, float(sy.track_kind), sy.table_dx),
+        (sy.minv, sy.gacc, sy.mc, sy.mk, sy.lin_row, sy.lin_col, sy.lin_k, sy.lin_c, sy.wheel_dof, sy.offsets,
+         sy.table, sy.wheel_rail, sy.el_dof, sy.el_par, np.zeros(sy.offsets.shape[0]), np.full(1, np.nan)),
     )
 
 
 @numba.njit(cache=True, inline="always")
+def _packed_system(p_ptr):
+    """The :class:`System` whose arrays are views of ``p`` (:func:`pack`)."""
+    return System(int(packing.scalar(p_ptr, _KINEMATICS)), packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC),
+                  packing.matrix(p_ptr, _MC), packing.matrix(p_ptr, _MK), packing.int_vector(p_ptr, _WHEEL_DOF),
+                  packing.vector(p_ptr, _OFFSETS), packing.scalar(p_ptr, _HERTZ_G), packing.scalar(p_ptr, _DEPTH),
+                  packing.scalar(p_ptr, _WAVELENGTH), int(packing.scalar(p_ptr, _TRACK_KIND)),
+                  packing.scalar(p_ptr, _TABLE_DX), packing.matrix(p_ptr, _TABLE),
+                  packing.int_vector(p_ptr, _WHEEL_RAIL), packing.int_matrix(p_ptr, _EL_DOF),
+                  packing.matrix(p_ptr, _EL_PAR), packing.int_vector(p_ptr, _LIN_ROW),
+                  packing.int_vector(p_ptr, _LIN_COL), packing.vector(p_ptr, _LIN_K), packing.vector(p_ptr, _LIN_C))
+
+
+@numba.njit(cache=True, inline="always")
 def _packed_track(t, p_ptr):
-    """The rail height of every wheel at ``t`` into ``p``'s scratch, which it returns."""
+    """The rail height of every wheel at ``t`` in ``p``'s scratch, which it returns.
+
+    Computed only when ``t`` differs from the time the scratch holds (``_ETA_AT``): RK4's second and third
+    stages share their time, as a step's first stage often does the last one's before it, and a rail height
+    depends on the time alone (docs/model.md §3), so the same value comes back to the bit.
+    """
     eta = packing.vector(p_ptr, _ETA)
-    _track(int(packing.scalar(p_ptr, _TRACK_KIND)), packing.vector(p_ptr, _OFFSETS), packing.scalar(p_ptr, _DEPTH),
-           packing.scalar(p_ptr, _WAVELENGTH), packing.scalar(p_ptr, _TABLE_DX), packing.matrix(p_ptr, _TABLE),
-           packing.int_vector(p_ptr, _WHEEL_RAIL), t, packing.speed(p_ptr), eta)
+    at = packing.vector(p_ptr, _ETA_AT)
+    if t != at[0]:
+        _track(int(packing.scalar(p_ptr, _TRACK_KIND)), packing.vector(p_ptr, _OFFSETS),
+               packing.scalar(p_ptr, _DEPTH), packing.scalar(p_ptr, _WAVELENGTH), packing.scalar(p_ptr, _TABLE_DX),
+               packing.matrix(p_ptr, _TABLE), packing.int_vector(p_ptr, _WHEEL_RAIL), t, packing.speed(p_ptr), eta)
+        at[0] = t
     return eta
 
 
-# ``fastmath={"afn"}`` as on the integrator's loop (``reference_ode.dop853``): the Hertz law's ``r ** 1.5`` as
-# ``r * sqrt(r)``, equal to rounding.
-@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
-def field_paper(t, y_ptr, p_ptr, out_ptr, n):
-    """``f(t, y)`` of paper kinematics on a packed :class:`System` (:func:`pack`)."""
+# The fields read their arrays straight from ``p`` (not through :func:`_packed_system`): an evaluation is then
+# the arithmetic alone (``reference_ode.packing``).
+@numba.njit(cache=True, inline="always")
+def _field_paper(t, y_ptr, p_ptr, out_ptr, n):
     eta = _packed_track(t, p_ptr)
     _accel_paper(packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC), packing.int_vector(p_ptr, _LIN_ROW),
                  packing.int_vector(p_ptr, _LIN_COL), packing.vector(p_ptr, _LIN_K), packing.vector(p_ptr, _LIN_C),
@@ -233,13 +255,38 @@ def field_paper(t, y_ptr, p_ptr, out_ptr, n):
                  numba.carray(out_ptr, n))
 
 
-@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
-def field_exact(t, y_ptr, p_ptr, out_ptr, n):
-    """``f(t, y)`` of exact planar kinematics on a packed :class:`System` (:func:`pack`)."""
+@numba.njit(cache=True, inline="always")
+def _field_exact(t, y_ptr, p_ptr, out_ptr, n):
     eta = _packed_track(t, p_ptr)
     _accel_exact(packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC), packing.int_matrix(p_ptr, _EL_DOF),
                  packing.matrix(p_ptr, _EL_PAR), packing.int_vector(p_ptr, _WHEEL_DOF), packing.scalar(p_ptr, _HERTZ_G),
                  numba.carray(y_ptr, n), eta, numba.carray(out_ptr, n))
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def field_paper(t, y_ptr, p_ptr, out_ptr, n):
+    """``f(t, y)`` of paper kinematics on a packed :class:`System` (:func:`pack`), IEEE arithmetic (the RK4's)."""
+    _field_paper(t, y_ptr, p_ptr, out_ptr, n)
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def field_exact(t, y_ptr, p_ptr, out_ptr, n):
+    """``f(t, y)`` of exact planar kinematics on a packed :class:`System`, IEEE arithmetic (the RK4's)."""
+    _field_exact(t, y_ptr, p_ptr, out_ptr, n)
+
+
+# ``fastmath={"afn"}``, the adaptive integrator's (``reference_ode.dop853``): the Hertz law's ``r ** 1.5`` as
+# ``r * sqrt(r)``, equal to rounding.
+@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
+def field_paper_afn(t, y_ptr, p_ptr, out_ptr, n):
+    """:func:`field_paper` with approximate library functions (the compiled DOP853's)."""
+    _field_paper(t, y_ptr, p_ptr, out_ptr, n)
+
+
+@numba.cfunc(FIELD_SIGNATURE, cache=True, fastmath={"afn"})
+def field_exact_afn(t, y_ptr, p_ptr, out_ptr, n):
+    """:func:`field_exact` with approximate library functions (the compiled DOP853's)."""
+    _field_exact(t, y_ptr, p_ptr, out_ptr, n)
 
 
 @numba.njit(cache=True, inline="always")
@@ -342,96 +389,67 @@ def is_blowup(y):
     return False
 
 
-# The step loops come in two copies, one per kinematics, each with its
-# right-hand side inlined: a branch on the kinematics anywhere inside the step
-# loop was measured to double the cost of a step (LLVM then keeps the arrays'
-# data in memory instead of registers). The kinematics is chosen once per call
-# of ``_advance``, i.e. once per output sample.
 
 
 @numba.njit(cache=True)
-def _advance_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, offsets, depth, wavelength,
-                   track_kind, table_dx, table, wheel_rail, speed, t_start, h, n_steps, y, work, eta):
-    """``n_steps`` RK4 steps of ``h`` from ``t_start``, ``y`` updated in place; True on blow-up.
+def contact_forces_at(sy, t, ys, speed, out):
+    """Wheel-rail forces [N] of each sampled state into ``out``, shape (k, nw); ``t`` (k,), ``ys`` (k, 2n)."""
+    for i in range(ys.shape[0]):
+        contact_forces(sy, t[i], ys[i], speed, out[i])
 
-    ``work`` is scratch of shape (6, 2n); ``eta`` of shape (nw,). The rail is
-    evaluated three times per step (``t``, ``t + h/2``, ``t + h``), not four.
+
+@numba.njit(cache=True)
+def _advance(f, p, t_start, h, n_steps, y, work):
+    """``n_steps`` RK4 steps of ``h`` from ``t_start`` on ``y`` (in place), the steps at ``t_start + j h``; True
+    on blow-up. ``work``: scratch, shape (6, 2n)."""
+    k1, k2, k3, k4, tmp, nxt = work[0], work[1], work[2], work[3], work[4], work[5]
+    for j in range(n_steps):
+        rk4_step(f, t_start + j * h, y, p, h, nxt, k1, k2, k3, k4, tmp)
+        y[:] = nxt
+        if is_blowup(y):
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def flow_rows(f, p, y0s, t0, h, n_steps, last_dt, out):
+    """Each row of ``y0s`` (k, 2n) over ``n_steps`` RK4 steps of ``h`` then one of ``last_dt`` (if > 0), the field
+    ``f`` on its packed system ``p``. Returns the per-row codes (k,), :data:`OK` or :data:`BLOWUP`; a failed row
+    of ``out`` is NaN.
+
+    A smooth field's own loop: ``reference_ode.integrate.flow_rows`` takes the same steps with its kink search
+    around each (measured 35-50 % slower on the planar wagons, for no kink to find).
     """
-    m = y.shape[0]
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    for step in range(n_steps):
-        t = t_start + step * h
-        _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t, speed, eta)
-        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, y, eta, k1)
-        for i in range(m):
-            tmp[i] = y[i] + 0.5 * h * k1[i]
-        _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t + 0.5 * h, speed, eta)
-        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, tmp, eta, k2)
-        for i in range(m):
-            tmp[i] = y[i] + 0.5 * h * k2[i]
-        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, tmp, eta, k3)
-        for i in range(m):
-            tmp[i] = y[i] + h * k3[i]
-        _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t + h, speed, eta)
-        _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, tmp, eta, k4)
-        for i in range(m):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if is_blowup(y):
-            return True
-    return False
+    nrow, m = y0s.shape
+    codes = np.zeros(nrow, dtype=np.int64)
+    y = np.empty(m)
+    work = np.empty((6, m))
+    for r in range(nrow):
+        y[:] = y0s[r]
+        bad = is_blowup(y) or _advance(f, p, t0, h, n_steps, y, work)
+        if not bad and last_dt > 0.0:
+            bad = _advance(f, p, t0 + n_steps * h, last_dt, 1, y, work)
+        if bad:
+            codes[r] = BLOWUP
+            out[r, :] = np.nan
+        else:
+            out[r, :] = y
+    return codes
 
 
 @numba.njit(cache=True)
-def _advance_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, offsets, depth, wavelength,
-                   track_kind, table_dx, table, wheel_rail, speed, t_start, h, n_steps, y, work, eta):
-    """As :func:`_advance_paper`, for exact kinematics."""
-    m = y.shape[0]
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    for step in range(n_steps):
-        t = t_start + step * h
-        _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t, speed, eta)
-        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, y, eta, k1)
-        for i in range(m):
-            tmp[i] = y[i] + 0.5 * h * k1[i]
-        _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t + 0.5 * h, speed, eta)
-        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, tmp, eta, k2)
-        for i in range(m):
-            tmp[i] = y[i] + 0.5 * h * k2[i]
-        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, tmp, eta, k3)
-        for i in range(m):
-            tmp[i] = y[i] + h * k3[i]
-        _track(track_kind, offsets, depth, wavelength, table_dx, table, wheel_rail, t + h, speed, eta)
-        _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, tmp, eta, k4)
-        for i in range(m):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if is_blowup(y):
-            return True
-    return False
+def simulate(f, p, y0, t0, h, t_eval, out_y):
+    """RK4 of the compiled field ``f`` on its packed system ``p`` (``reference_ode.integrate``'s stepper) on the
+    grid ``t0 + k h``; the states at ``t_eval`` (sorted, >= t0) into ``out_y``.
 
-
-@numba.njit(cache=True)
-def advance(sy, speed, t_start, h, n_steps, y, work, eta):
-    """``n_steps`` RK4 steps of ``h`` from ``t_start`` on ``y`` (in place); True on blow-up."""
-    if sy.kinematics == PAPER:
-        return _advance_paper(sy.minv, sy.gacc, sy.lin_row, sy.lin_col, sy.lin_k, sy.lin_c, sy.wheel_dof,
-                              sy.hertz_g, sy.offsets, sy.depth, sy.wavelength, sy.track_kind, sy.table_dx,
-                              sy.table, sy.wheel_rail, speed, t_start, h, n_steps, y, work, eta)
-    return _advance_exact(sy.minv, sy.gacc, sy.el_dof, sy.el_par, sy.wheel_dof, sy.hertz_g, sy.offsets,
-                          sy.depth, sy.wavelength, sy.track_kind, sy.table_dx, sy.table, sy.wheel_rail, speed,
-                          t_start, h, n_steps, y, work, eta)
-
-
-@numba.njit(cache=True)
-def simulate_rk4(sy, y0, t0, h, t_eval, speed, out_y, out_f):
-    """RK4 on the grid ``t0 + k h``; states at ``t_eval`` (sorted, >= t0) into ``out_y``.
-
-    An output off the grid is reached by a partial step from the last grid
-    point on a copy, so the grid itself is never disturbed.
+    Each output's steps are counted from the last grid point ``t0 + k h`` before it, the samples of a long run
+    being a grid of their own (``n T`` on the forcing grid); an output off the grid is reached by a partial
+    step from the last grid point on a copy, so the grid itself is never disturbed.
 
     Returns
     -------
     n_ok : int
-        Number of valid leading rows of ``out_y`` / ``out_f``.
+        Number of valid leading rows of ``out_y``.
     status : int
         :data:`OK` or :data:`BLOWUP`.
     """
@@ -439,7 +457,6 @@ def simulate_rk4(sy, y0, t0, h, t_eval, speed, out_y, out_f):
     y = y0.copy()
     part = np.empty(m)
     work = np.empty((6, m))
-    eta = np.empty(sy.offsets.shape[0])
     k = 0
     if is_blowup(y):
         return 0, BLOWUP
@@ -447,116 +464,28 @@ def simulate_rk4(sy, y0, t0, h, t_eval, speed, out_y, out_f):
         te = t_eval[j]
         k_target = int(math.floor((te - t0) / h + GRID_TOL))
         if k_target > k:
-            if advance(sy, speed, t0 + k * h, h, k_target - k, y, work, eta):
+            if _advance(f, p, t0 + k * h, h, k_target - k, y, work):
                 return j, BLOWUP
             k = k_target
         dt = te - (t0 + k * h)
         if dt > GRID_TOL * h:
             part[:] = y
-            if advance(sy, speed, t0 + k * h, dt, 1, part, work, eta):
+            if _advance(f, p, t0 + k * h, dt, 1, part, work):
                 return j, BLOWUP
             out_y[j, :] = part
         else:
             out_y[j, :] = y
-        contact_forces(sy, te, out_y[j], speed, out_f[j])
     return t_eval.shape[0], OK
 
 
-@numba.njit(cache=True)
-def flow_rk4(sy, y0s, t0, h, n_steps, last_dt, speed, out):
-    """Flow each row of ``y0s`` (k, 2n) over ``n_steps`` steps of ``h`` then one of ``last_dt`` (if > 0).
-
-    Returns ``status`` of shape (k,): :data:`OK` or :data:`BLOWUP` per row;
-    a failed row of ``out`` is NaN.
-    """
-    nrow, m = y0s.shape
-    status = np.zeros(nrow, dtype=np.int64)
-    y = np.empty(m)
-    work = np.empty((6, m))
-    eta = np.empty(sy.offsets.shape[0])
-    for r in range(nrow):
-        y[:] = y0s[r]
-        bad = is_blowup(y) or advance(sy, speed, t0, h, n_steps, y, work, eta)
-        if not bad and last_dt > 0.0:
-            bad = advance(sy, speed, t0 + n_steps * h, last_dt, 1, y, work, eta)
-        if bad:
-            status[r] = BLOWUP
-            out[r, :] = np.nan
-        else:
-            out[r, :] = y
-    return status
-
-
-@numba.njit(cache=True)
-def _tangent_stage(sy, t, y, Y, speed, J, ky, KY):
-    rhs(sy, t, y, speed, ky)
-    jacobian(sy, t, y, speed, J)
-    m, p = Y.shape
-    for i in range(m):
-        for c in range(p):
-            acc = 0.0
-            for j in range(m):
-                acc += J[i, j] * Y[j, c]
-            KY[i, c] = acc
-
-
-@numba.njit(cache=True)
-def flow_tangent_rk4(sy, y0, Q0, t0, h, n_steps, last_dt, speed):
-    """RK4 on the state and its variational equations ``Q' = J(t, y) Q`` together.
-
-    RK4 applied to the augmented system gives exactly the derivative of the
-    discrete RK4 map, so ``Q1`` is the Jacobian of the same flow
-    :func:`flow_rk4` computes.
-
-    Returns
-    -------
-    y1 : ndarray, shape (2n,)
-    Q1 : ndarray, shape (2n, p)
-    status : int
-    """
-    m = y0.shape[0]
-    p = Q0.shape[1]
-    y = y0.copy()
-    Y = Q0.copy()
-    J = np.empty((m, m))
-    ty = np.empty(m)
-    TY = np.empty((m, p))
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    K1 = np.empty((m, p))
-    K2 = np.empty((m, p))
-    K3 = np.empty((m, p))
-    K4 = np.empty((m, p))
-    total = n_steps + (1 if last_dt > 0.0 else 0)
-    for step in range(total):
-        if step < n_steps:
-            t = t0 + step * h
-            hh = h
-        else:
-            t = t0 + n_steps * h
-            hh = last_dt
-        _tangent_stage(sy, t, y, Y, speed, J, k1, K1)
-        for i in range(m):
-            ty[i] = y[i] + 0.5 * hh * k1[i]
-            for c in range(p):
-                TY[i, c] = Y[i, c] + 0.5 * hh * K1[i, c]
-        _tangent_stage(sy, t + 0.5 * hh, ty, TY, speed, J, k2, K2)
-        for i in range(m):
-            ty[i] = y[i] + 0.5 * hh * k2[i]
-            for c in range(p):
-                TY[i, c] = Y[i, c] + 0.5 * hh * K2[i, c]
-        _tangent_stage(sy, t + 0.5 * hh, ty, TY, speed, J, k3, K3)
-        for i in range(m):
-            ty[i] = y[i] + hh * k3[i]
-            for c in range(p):
-                TY[i, c] = Y[i, c] + hh * K3[i, c]
-        _tangent_stage(sy, t + hh, ty, TY, speed, J, k4, K4)
-        for i in range(m):
-            y[i] += hh / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            for c in range(p):
-                Y[i, c] += hh / 6.0 * (K1[i, c] + 2.0 * K2[i, c] + 2.0 * K3[i, c] + K4[i, c])
-        if is_blowup(y) or not np.all(np.isfinite(Y)):
-            return y, Y, BLOWUP
-    return y, Y, OK
+# Defined last: a cfunc compiles where it is defined, so the functions it calls must exist above it.
+@numba.cfunc(FIELD_SIGNATURE, cache=True)
+def field_and_jacobian(t, y_ptr, p_ptr, out_ptr, n):
+    """The field then its exact Jacobian, row-major (``n + n n`` values: ``reference_ode.integrate``), either
+    kinematics, by :func:`rhs` and :func:`jacobian` on the packed :class:`System`."""
+    sy = _packed_system(p_ptr)
+    speed = packing.speed(p_ptr)
+    y = numba.carray(y_ptr, n)
+    out = numba.carray(out_ptr, n + n * n)
+    rhs(sy, t, y, speed, out[:n])
+    jacobian(sy, t, y, speed, out[n:].reshape((n, n)))

@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from reference_ode import dop853, full, full_kernels, kernels, packing
+from reference_ode import dop853, full, full_kernels, integrate, kernels, packing
 from reference_ode.matrices import GROUND, Matrices, Topology, assemble_topology, topology_of
 from reference_ode.newton import newton
 from wagon.layout import layout
@@ -225,9 +225,18 @@ class ReferenceModel(WagonShape):
         object.__setattr__(self, "track", track)
         object.__setattr__(self, "_topology", topo)
         object.__setattr__(self, "_system", build(topo, track, self.params, self.kinematics))
-        # the adaptive integrator's field of this family, on the system packed once (reference_ode.packing)
-        fields = (full_kernels.field,) * 2 if spatial else (kernels.field_paper, kernels.field_exact)
-        object.__setattr__(self, "_field", fields[self.kinematics == "exact"])
+        # the integrators' fields of this family (RK4: IEEE; DOP853: approximate library functions, as it was
+        # measured and validated), on the system packed once (reference_ode.packing)
+        exact = self.kinematics == "exact"
+        if spatial:
+            rk4, afn, fjac = full_kernels.field, full_kernels.field_afn, full_kernels.field_and_jacobian
+        else:
+            rk4 = kernels.field_exact if exact else kernels.field_paper
+            afn = kernels.field_exact_afn if exact else kernels.field_paper_afn
+            fjac = kernels.field_and_jacobian
+        object.__setattr__(self, "_field", rk4)
+        object.__setattr__(self, "_field_afn", afn)
+        object.__setattr__(self, "_field_and_jacobian", fjac)
         object.__setattr__(self, "_packed", (full_kernels.pack if spatial else kernels.pack)(self._system))
         object.__setattr__(self, "_flat", build(topo, track, self.params, self.kinematics, flat=True))
 
@@ -399,9 +408,11 @@ class ReferenceModel(WagonShape):
         if self.solver.method == "dop853-numba":
             return self._simulate_dop853_numba(y0, t_eval, speed, float(t0))
         out_y = np.empty((t_eval.size, 2 * self.n_dof))
-        out_f = np.empty((t_eval.size, self.n_wheels))
         h = self.step_size(speed)
-        n_ok, code = self._kernels.simulate_rk4(self._system, y0, float(t0), h, t_eval, speed, out_y, out_f)
+        n_ok, code = kernels.simulate(self._field, packing.with_speed(self._packed, speed), y0, float(t0), h, t_eval,
+                                      out_y)
+        out_f = np.empty((n_ok, self.n_wheels))
+        self._kernels.contact_forces_at(self._system, t_eval[:n_ok], out_y[:n_ok], speed, out_f)
         status, message = Status.SUCCESS, ""
         if code != kernels.OK:
             status = Status.BLOWUP
@@ -409,7 +420,7 @@ class ReferenceModel(WagonShape):
         return Trajectory(
             t=t_eval[:n_ok].copy(),
             y=out_y[:n_ok],
-            contact_forces=out_f[:n_ok],
+            contact_forces=out_f,
             accelerations=self._accelerations(t_eval[:n_ok], out_y[:n_ok], speed),
             status=status,
             state_names=self.state_names,
@@ -434,13 +445,13 @@ class ReferenceModel(WagonShape):
         elif self.solver.method == "dop853-numba":
             t_end = float(t0) + float(duration)
             codes = dop853.flow_rows(
-                self._field, packing.with_speed(self._packed, speed), y0s, float(t0), t_end,
+                self._field_afn, packing.with_speed(self._packed, speed), y0s, float(t0), t_end,
                 dop853.wheel_entry_breaks(self._system.offsets, speed, float(t0), t_end),
                 self.solver.rtol, self.solver.atol, out)
         else:
             n_steps, last = self._grid(float(duration), self.step_size(speed))
-            codes = self._kernels.flow_rk4(
-                self._system, y0s, float(t0), self.step_size(speed), n_steps, last, speed, out)
+            codes = kernels.flow_rows(self._field, packing.with_speed(self._packed, speed), y0s, float(t0),
+                                      self.step_size(speed), n_steps, last, out)
         failed = np.flatnonzero(codes != kernels.OK)
         if failed.size:
             if np.any(codes == dop853.SOLVER_FAILURE):
@@ -466,7 +477,9 @@ class ReferenceModel(WagonShape):
         self._check_reach(float(t0) + float(duration), speed)
         h = self.step_size(speed)
         n_steps, last = self._grid(float(duration), h)
-        y1, Q1, code = self._kernels.flow_tangent_rk4(self._system, y0, Q0, float(t0), h, n_steps, last, speed)
+        y1, Q1, code = integrate.flow_tangent(self._field, self._field_and_jacobian, integrate.no_kinks,
+                                              packing.with_speed(self._packed, speed), y0, Q0, float(t0), h, n_steps,
+                                              last)
         if code != kernels.OK:
             return TangentFlow(y1, Q1, Status.BLOWUP, f"state left |y| <= {BLOWUP_BOUND:g} or became non-finite "
                                f"in the tangent flow from t = {float(t0):.6g} s over {float(duration):.6g} s")
@@ -474,7 +487,7 @@ class ReferenceModel(WagonShape):
 
     def _simulate_dop853_numba(self, y0: np.ndarray, t_eval: np.ndarray, speed: float, t0: float) -> Trajectory:
         """Compiled adaptive DOP853 (``reference_ode.dop853``), stopping at wheel entries and at ``t_eval``."""
-        res = dop853.run(self._field, self._packed, self._system.offsets, y0, t0, t_eval, speed, self.solver.rtol,
+        res = dop853.run(self._field_afn, self._packed, self._system.offsets, y0, t0, t_eval, speed, self.solver.rtol,
                          self.solver.atol)
         n_ok = res.y.shape[0]
         status, message = Status.SUCCESS, ""

@@ -20,7 +20,7 @@ import pytest
 import mbs_models.exudyn
 import reference_ode
 from comparison.pipeline.registry import build_model
-from reference_ode import full, full_kernels
+from reference_ode import full, full_kernels, kernels, packing
 from reports import cli
 from wagon.contact import hertz_compression
 from wagon.model import SolverSettings, Status
@@ -154,8 +154,10 @@ def test_reference_full_on_identical_rails_is_the_half_model_with_roll_zero(kin,
     y0 = model.static_equilibrium().state()
     out_y = np.empty((T_RUN.size, y0.size))
     out_f = np.empty((T_RUN.size, model.layout.n_wheels))
-    n_ok, code = full_kernels.simulate_rk4(system, y0, 0.0, model.step_size(SPEED), T_RUN, SPEED, out_y, out_f)
+    p = packing.with_speed(full_kernels.pack(system), SPEED)
+    n_ok, code = kernels.simulate(full_kernels.field, p, y0, 0.0, model.step_size(SPEED), T_RUN, out_y)
     assert (n_ok, code) == (T_RUN.size, full_kernels.OK)
+    full_kernels.contact_forces_at(system, T_RUN, out_y, SPEED, out_f)
     th = half.simulate(half.static_equilibrium().state(), T_RUN, SPEED)
     assert th.status.ok, th.message
     names = model.state_names

@@ -64,7 +64,7 @@ def oscillator(kinematics: int) -> kernels.System:
 def _run(sy: kernels.System, y0: np.ndarray, t0: float, t_eval: np.ndarray, speed: float, rtol: float,
          atol: float) -> dop853.Dop853Run:
     """The compiled DOP853 on ``sy``'s field of its kinematics, packed as the reference model packs it."""
-    field = kernels.field_paper if sy.kinematics == kernels.PAPER else kernels.field_exact
+    field = kernels.field_paper_afn if sy.kinematics == kernels.PAPER else kernels.field_exact_afn
     return dop853.run(field, kernels.pack(sy), sy.offsets, y0, t0, t_eval, speed, rtol, atol)
 
 

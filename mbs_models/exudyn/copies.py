@@ -1,9 +1,10 @@
 """What every Exudyn wagon system shares: ``n_copies`` independent wagons in one system, and their state I/O.
 
 The vertical wagons (:class:`mbs_models.exudyn.builder.WagonSystem`: planar and spatial) and the lateral ones
-(:class:`mbs_models.exudyn.lateral.LateralSystem`) build their bodies their own way; once built, each holds its ``MainSystem`` (``mbs``), the global ODE2 index of every copy's
-coordinates (``_index``, shape ``(k, n_dof)``) and the sign of each of our coordinates against Exudyn's
-(``coordinate_signs``). The state I/O below is the one place where our convention meets Exudyn's.
+(:class:`mbs_models.exudyn.lateral.LateralSystem`) build their bodies their own way; once built, each holds its
+``MainSystem`` (``mbs``), the global ODE2 index of every copy's coordinates (``_index``, shape ``(k, n_dof)``)
+and the sign of each of our coordinates against Exudyn's (``coordinate_signs``). The state I/O below is the one
+place where our convention meets Exudyn's.
 """
 
 from __future__ import annotations
