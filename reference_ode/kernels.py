@@ -248,19 +248,23 @@ def _packed_track(t, p_ptr):
 # the arithmetic alone (``reference_ode.packing``).
 @numba.njit(cache=True, inline="always")
 def _field_paper(t, y_ptr, p_ptr, out_ptr, n):
+    # every view before the rail heights are written into p: the header is then read once
+    minv, gacc = packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC)
+    lin_row, lin_col = packing.int_vector(p_ptr, _LIN_ROW), packing.int_vector(p_ptr, _LIN_COL)
+    lin_k, lin_c = packing.vector(p_ptr, _LIN_K), packing.vector(p_ptr, _LIN_C)
+    wheel_dof, hertz_g = packing.int_vector(p_ptr, _WHEEL_DOF), packing.scalar(p_ptr, _HERTZ_G)
     eta = _packed_track(t, p_ptr)
-    _accel_paper(packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC), packing.int_vector(p_ptr, _LIN_ROW),
-                 packing.int_vector(p_ptr, _LIN_COL), packing.vector(p_ptr, _LIN_K), packing.vector(p_ptr, _LIN_C),
-                 packing.int_vector(p_ptr, _WHEEL_DOF), packing.scalar(p_ptr, _HERTZ_G), numba.carray(y_ptr, n), eta,
+    _accel_paper(minv, gacc, lin_row, lin_col, lin_k, lin_c, wheel_dof, hertz_g, numba.carray(y_ptr, n), eta,
                  numba.carray(out_ptr, n))
 
 
 @numba.njit(cache=True, inline="always")
 def _field_exact(t, y_ptr, p_ptr, out_ptr, n):
+    minv, gacc = packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC)
+    el_dof, el_par = packing.int_matrix(p_ptr, _EL_DOF), packing.matrix(p_ptr, _EL_PAR)
+    wheel_dof, hertz_g = packing.int_vector(p_ptr, _WHEEL_DOF), packing.scalar(p_ptr, _HERTZ_G)
     eta = _packed_track(t, p_ptr)
-    _accel_exact(packing.vector(p_ptr, _MINV), packing.vector(p_ptr, _GACC), packing.int_matrix(p_ptr, _EL_DOF),
-                 packing.matrix(p_ptr, _EL_PAR), packing.int_vector(p_ptr, _WHEEL_DOF), packing.scalar(p_ptr, _HERTZ_G),
-                 numba.carray(y_ptr, n), eta, numba.carray(out_ptr, n))
+    _accel_exact(minv, gacc, el_dof, el_par, wheel_dof, hertz_g, numba.carray(y_ptr, n), eta, numba.carray(out_ptr, n))
 
 
 @numba.cfunc(FIELD_SIGNATURE, cache=True)
