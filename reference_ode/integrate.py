@@ -252,10 +252,11 @@ def step_tangent(f, fjac, kink, n_kinks, t, y, Q, p, h, out, Qout, w, g, tw, fj,
     set_flags(kink, n_kinks, tc + left, out, p, g)
 
 
-@numba.njit(cache=True)
-def _blown(y):
-    for i in range(y.size):
-        if not (abs(y[i]) <= BLOWUP_BOUND):
+@numba.njit(cache=True, inline="always")
+def is_blowup(y):
+    """True when ``y`` holds a non-finite entry or one beyond ``BLOWUP_BOUND``."""
+    for i in range(y.shape[0]):
+        if not (abs(y[i]) <= BLOWUP_BOUND):  # also catches NaN
             return True
     return False
 
@@ -282,7 +283,7 @@ def simulate(f, kink, p0, y0, t0, h, t_eval, out_y):
             y[:] = nxt
             k += 1
             t = t0 + k * h
-            if _blown(y):
+            if is_blowup(y):
                 return j, BLOWUP
         rest = te - t
         if rest > GRID_TOL * h:
@@ -291,7 +292,7 @@ def simulate(f, kink, p0, y0, t0, h, t_eval, out_y):
             out_y[j, :] = nxt
         else:
             out_y[j, :] = y
-        if _blown(out_y[j]):
+        if is_blowup(out_y[j]):
             return j, BLOWUP
     return t_eval.size, OK
 
@@ -311,17 +312,17 @@ def flow_rows(f, kink, p0, y0s, t0, h, n_steps, last, out):
         p = p0.copy()
         y[:] = y0s[r]
         set_flags(kink, n_kinks, t0, y, p, g)
-        ok = not _blown(y)
-        for k in range(n_steps if ok else 0):
+        ok = True
+        for k in range(n_steps):
             step(f, kink, n_kinks, t0 + k * h, y, p, h, nxt, w, g)
             y[:] = nxt
-            if _blown(y):
+            if is_blowup(y):
                 ok = False
                 break
         if ok and last > 0.0:
             step(f, kink, n_kinks, t0 + n_steps * h, y, p, last, nxt, w, g)
             y[:] = nxt
-            ok = not _blown(y)
+            ok = not is_blowup(y)
         if ok:
             out[r, :] = y
         else:
@@ -354,6 +355,6 @@ def flow_tangent(f, fjac, kink, p0, y0, Q0, t0, h, n_steps, last):
         step_tangent(f, fjac, kink, n_kinks, t0 + k * h, y, Q, p, hk, nxt, Qn, w, g, tw, fj, Qc)
         y[:] = nxt
         Q[:, :] = Qn
-        if _blown(y) or not np.all(np.isfinite(Q)):
+        if is_blowup(y) or not np.all(np.isfinite(Q)):
             return y, Q, BLOWUP
     return y, Q, OK

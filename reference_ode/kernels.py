@@ -21,9 +21,8 @@ import numba
 import numpy as np
 
 from reference_ode import packing
-from reference_ode.integrate import FIELD_SIGNATURE, rk4_step
+from reference_ode.integrate import FIELD_SIGNATURE, is_blowup, rk4_step
 from wagon.contact import hertz_force, hertz_stiffness
-from wagon.model import BLOWUP_BOUND
 from wagon.track import irregularity, profile_irregularity
 
 _hertz_force = numba.njit(cache=True, inline="always")(hertz_force)
@@ -381,16 +380,6 @@ def jacobian(sy, t, y, speed, out):
     for i in range(sy.wheel_dof.shape[0]):
         d = sy.wheel_dof[i]
         out[n + d, d] -= sy.minv[d] * _hertz_stiffness(compression(sy, t, y, speed, i), sy.hertz_g)
-
-
-@numba.njit(cache=True, inline="always")
-def is_blowup(y):
-    """True when ``y`` holds a non-finite entry or one beyond ``BLOWUP_BOUND``."""
-    for i in range(y.shape[0]):
-        v = y[i]
-        if not (abs(v) <= BLOWUP_BOUND):  # also catches NaN
-            return True
-    return False
 
 
 
