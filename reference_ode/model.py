@@ -288,6 +288,16 @@ class ReferenceModel(WagonShape):
         self._kernels.contact_forces(self._system, float(t), self._state(y), float(speed_m_s), out)
         return out
 
+    def _trajectory(self, t: np.ndarray, ys: np.ndarray, speed: float, status: Status, message: str) -> Trajectory:
+        """The samples ``ys`` (k, 2 n_dof) at ``t`` (k,) of a run, with their wheel forces and accelerations (the
+        compiled right-hand side's, evaluated after the run)."""
+        t = np.ascontiguousarray(t, dtype=float)
+        ys = np.ascontiguousarray(ys)
+        forces = np.empty((ys.shape[0], self.n_wheels))
+        self._kernels.contact_forces_at(self._system, t, ys, speed, forces)
+        return Trajectory(t=t.copy(), y=ys, contact_forces=forces, accelerations=self._accelerations(t, ys, speed),
+                          status=status, state_names=self.state_names, message=message)
+
     def _accelerations(self, t: np.ndarray, ys: np.ndarray, speed: float) -> np.ndarray:
         """``q''`` at each sample (k, n_dof) [m/s^2, rad/s^2]: the compiled right-hand side at the sampled states."""
         out = np.empty((ys.shape[0], self.n_dof))
@@ -411,21 +421,11 @@ class ReferenceModel(WagonShape):
         h = self.step_size(speed)
         n_ok, code = kernels.simulate(self._field, packing.with_speed(self._packed, speed), y0, float(t0), h, t_eval,
                                       out_y)
-        out_f = np.empty((n_ok, self.n_wheels))
-        self._kernels.contact_forces_at(self._system, t_eval[:n_ok], out_y[:n_ok], speed, out_f)
         status, message = Status.SUCCESS, ""
         if code != kernels.OK:
             status = Status.BLOWUP
             message = f"state left |y| <= {BLOWUP_BOUND:g} or became non-finite before t = {t_eval[n_ok]:.6g} s"
-        return Trajectory(
-            t=t_eval[:n_ok].copy(),
-            y=out_y[:n_ok],
-            contact_forces=out_f,
-            accelerations=self._accelerations(t_eval[:n_ok], out_y[:n_ok], speed),
-            status=status,
-            state_names=self.state_names,
-            message=message,
-        )
+        return self._trajectory(t_eval[:n_ok], out_y[:n_ok], speed, status, message)
 
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
         """Each row of ``y0s`` (k, 2n) from ``t0`` to ``t0 + duration`` independently; failed rows are NaN."""
@@ -498,18 +498,7 @@ class ReferenceModel(WagonShape):
             status = Status.SOLVER_FAILURE
             message = (f"compiled DOP853: step size underflow (or {dop853.MAX_STEPS} steps) "
                        f"before t = {t_eval[n_ok]:.6g} s")
-        forces = np.empty((n_ok, self.n_wheels))
-        for i in range(n_ok):
-            self._kernels.contact_forces(self._system, float(t_eval[i]), res.y[i], speed, forces[i])
-        return Trajectory(
-            t=t_eval[:n_ok].copy(),
-            y=res.y,
-            contact_forces=forces,
-            accelerations=self._accelerations(t_eval[:n_ok], res.y, speed),
-            status=status,
-            state_names=self.state_names,
-            message=message,
-        )
+        return self._trajectory(t_eval[:n_ok], res.y, speed, status, message)
 
     def _simulate_dop853(self, y0: np.ndarray, t_eval: np.ndarray, speed: float, t0: float) -> Trajectory:
         """Adaptive DOP853, restarted at each wheel's entry into the irregularity."""
@@ -564,13 +553,4 @@ class ReferenceModel(WagonShape):
             else:
                 status, message = Status.SOLVER_FAILURE, f"DOP853: {sol.message}"
             break
-        forces = np.array([self.contact_forces(t, ys[i], speed) for i, t in enumerate(t_eval[:n_done])])
-        return Trajectory(
-            t=t_eval[:n_done].copy(),
-            y=ys[:n_done],
-            contact_forces=forces.reshape(n_done, self.n_wheels),
-            accelerations=self._accelerations(t_eval[:n_done], ys[:n_done], speed),
-            status=status,
-            state_names=self.state_names,
-            message=message,
-        )
+        return self._trajectory(t_eval[:n_done], ys[:n_done], speed, status, message)
