@@ -9,9 +9,8 @@ reference count: views of a raw pointer are not owned).
 Layout, after ``integrate``'s own head (``p[0] = m`` kinks and their ``m`` region flags), at ``h = 1 + m``:
 
 =====================  ==========================================================================
-``p[h]``               the length of ``p``
-``p[h + 1]``           the train speed [m/s] (:func:`with_speed`)
-``p[h + 2]``           ``S``, the number of scalars, then the ``S`` scalars
+``p[h]``               the train speed [m/s] (:func:`with_speed`)
+``p[h + 1]``           ``S``, the number of scalars, then the ``S`` scalars
 next                   ``A``, the number of arrays, then per array ``(offset, rows, columns)``
 the rest               the arrays' values, row-major; an integer array's slots hold its ``int64`` bits
 =====================  ==========================================================================
@@ -29,10 +28,10 @@ import numpy as np
 from numba.core import types
 from numba.extending import intrinsic
 
-#: Offsets from ``h`` (module docstring) of the length, the speed and the number of scalars.
-LENGTH = 0
-SPEED = 1
-N_SCALARS = 2
+#: Offsets from ``h`` (module docstring) of the speed, the number of scalars and the first scalar.
+SPEED = 0
+N_SCALARS = 1
+SCALARS = 2
 
 
 def pack(scalars: Sequence[float], arrays: Sequence[np.ndarray]) -> np.ndarray:
@@ -50,13 +49,11 @@ def pack(scalars: Sequence[float], arrays: Sequence[np.ndarray]) -> np.ndarray:
         if a.ndim not in (1, 2) or a.dtype not in (np.float64, np.int64):
             raise ValueError(f"arrays[{k}]: expected a 1-D or 2-D float64 or int64 array, got {a.ndim}-D {a.dtype}")
     h = 1
-    head = h + 3 + len(scalars) + 1 + 3 * len(arrays)
-    offsets = np.cumsum([head] + [a.size for a in arrays])
+    at = h + SCALARS + len(scalars)  # the number of arrays, then their slots
+    offsets = np.cumsum([at + 1 + 3 * len(arrays)] + [a.size for a in arrays])
     p = np.zeros(int(offsets[-1]))
-    p[h + LENGTH] = p.size
     p[h + N_SCALARS] = len(scalars)
-    p[h + 3: h + 3 + len(scalars)] = scalars
-    at = h + 3 + len(scalars)
+    p[h + SCALARS: at] = scalars
     p[at] = len(arrays)
     bits = p.view(np.int64)
     for k, a in enumerate(arrays):
@@ -104,13 +101,13 @@ def speed(p_ptr):
 
 @numba.njit(cache=True, inline="always")
 def scalar(p_ptr, k):
-    return p_ptr[1 + int(p_ptr[0]) + 3 + k]
+    return p_ptr[1 + int(p_ptr[0]) + SCALARS + k]
 
 
 @numba.njit(cache=True, inline="always")
 def _slot(p_ptr, k):
     h = 1 + int(p_ptr[0])
-    at = h + 3 + int(p_ptr[h + N_SCALARS]) + 1 + 3 * k
+    at = h + SCALARS + int(p_ptr[h + N_SCALARS]) + 1 + 3 * k
     return int(p_ptr[at]), int(p_ptr[at + 1]), int(p_ptr[at + 2])
 
 
