@@ -515,8 +515,7 @@ class ReferenceModel(WagonShape):
 
         blowup.terminal = True  # type: ignore[attr-defined]
         t_end = float(t_eval[-1])
-        entries = np.unique(sy.offsets / speed)
-        breaks = [t0] + [float(b) for b in entries if t0 < b < t_end] + [t_end]
+        breaks = [t0] + [float(b) for b in dop853.wheel_entry_breaks(sy.offsets, speed, t0, t_end)] + [t_end]
         ys = np.empty((t_eval.size, m))
         n_done = 0
         while n_done < t_eval.size and t_eval[n_done] <= t0:
