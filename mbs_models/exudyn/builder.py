@@ -139,10 +139,15 @@ class WagonSystem(ExudynCopies):
         # flat track (statics, linearisation) is the cosine law at depth 0 on either kind of track
         profile = isinstance(track, RandomTrack) and not flat_track
         rails = None if isinstance(track, RandomTrack) else self.rails(layout, track)
+        # each wheel's law, the same in every copy: its rail of the stored profile, or its cosine rail
+        laws: tuple[WheelContact | ProfileWheel, ...] = tuple(
+            self._profile_wheel(track, i, speed_m_s, params) if profile
+            else self._cosine_wheel(track, i, None if rails is None else rails[i], speed_m_s, flat_track, params)
+            for i in range(layout.n_wheels)
+        )
         self._segments: ProfileSegments | None = None
         if profile and contact_function == "symbolic":
-            wheels = tuple(self._profile_wheel(track, i, speed_m_s, params) for i in range(layout.n_wheels))
-            self._segments = ProfileSegments(wheels, tag=f"{self.TAG}{id(self):x}")
+            self._segments = ProfileSegments(laws, tag=f"{self.TAG}{id(self):x}")
             mbs.SetPreStepUserFunction(self._segments.pre_step)
             self._keep_alive.append(self._segments)
         heights = reference_heights_m(params)
@@ -155,17 +160,6 @@ class WagonSystem(ExudynCopies):
                 self.add_suspension(sus, bodies, heights, ground)
             contacts: list[exu.ObjectIndex] = []
             for i, contact in enumerate(layout.contacts):
-                rail = rails[i] if rails is not None else None
-                wheel = WheelContact(
-                    # the wheel enters its rail's dip at V t = s_i + x_r (s + 0.0 == s exactly); the random
-                    # section starts at x = 0 (flat_track: the law at depth 0)
-                    offset_m=track.wheel_offsets_m[i] + (rail.start_m if rail is not None else 0.0),
-                    speed_m_s=speed_m_s,
-                    depth_m=0.0 if flat_track or rail is None else rail.depth_m,
-                    wavelength_m=rail.wavelength_m if rail is not None else 1.0,
-                    hertz_coefficient=params.hertz_coefficient,
-                    hertz_scale=contact.hertz_scale,
-                )
                 if contact_function == "linear":
                     assert linear_contact is not None
                     co = self.add_contact_connector(contact, bodies, heights, ground, linear_spring_coefficients(
@@ -175,9 +169,8 @@ class WagonSystem(ExudynCopies):
                     ))
                 else:
                     co = self.add_contact_connector(contact, bodies, heights, ground, None)
-                    uf = contact_user_function(
-                        mbs, co, contact_function, self._profile_wheel(track, i, speed_m_s, params) if profile
-                        else wheel, segments=self._segments, index=i, vertical=self.VERTICAL_CONTACT)
+                    uf = contact_user_function(mbs, co, contact_function, laws[i], segments=self._segments, index=i,
+                                               vertical=self.VERTICAL_CONTACT)
                     self._keep_alive.append(uf)
                     mbs.SetObjectParameter(co, "springForceUserFunction", uf)
                 contacts.append(co)
@@ -194,6 +187,20 @@ class WagonSystem(ExudynCopies):
         self._handles = tuple(handles)
         self._index = np.array([h.coordinates for h in handles], dtype=int)  # (k, n_dof)
         self.n_ode2 = int(mbs.systemData.ODE2Size())
+
+    def _cosine_wheel(self, track: WagonTrack, i: int, rail: CosineRail | None, speed_m_s: float, flat_track: bool,
+                      params: WagonParameters) -> WheelContact:
+        """Contact ``i`` on its cosine ``rail`` (``None``: a random track on flat ground, the law at depth 0)."""
+        return WheelContact(
+            # the wheel enters its rail's dip at V t = s_i + x_r (s + 0.0 == s exactly); the random section
+            # starts at x = 0 (flat_track: the law at depth 0)
+            offset_m=track.wheel_offsets_m[i] + (rail.start_m if rail is not None else 0.0),
+            speed_m_s=speed_m_s,
+            depth_m=0.0 if flat_track or rail is None else rail.depth_m,
+            wavelength_m=rail.wavelength_m if rail is not None else 1.0,
+            hertz_coefficient=params.hertz_coefficient,
+            hertz_scale=self.layout.contacts[i].hertz_scale,
+        )
 
     def _profile_wheel(self, track: RandomTrack, i: int, speed_m_s: float, params: WagonParameters) -> ProfileWheel:
         """Contact ``i`` on its rail of the random track's stored profile (the grid values the reference reads)."""
