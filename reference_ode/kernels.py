@@ -382,8 +382,6 @@ def jacobian(sy, t, y, speed, out):
         out[n + d, d] -= sy.minv[d] * _hertz_stiffness(compression(sy, t, y, speed, i), sy.hertz_g)
 
 
-
-
 @numba.njit(cache=True)
 def contact_forces_at(sy, t, ys, speed, out):
     """Wheel-rail forces [N] of each sampled state into ``out``, shape (k, nw); ``t`` (k,), ``ys`` (k, 2n)."""

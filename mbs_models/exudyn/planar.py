@@ -44,14 +44,12 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from mbs_models.exudyn.builder import BuiltBody, Ground, WagonSystem
+from mbs_models.exudyn.builder import BuiltBody, Ground, WagonSystem, WagonTrack
 from wagon.layout import PLANAR_COORDINATES, PLANAR_DIRECTIONS, Contact, Layout, LayoutBody, Point, Suspension
 from wagon.track import CosineRail, CosineTrack, RandomTrack
 
-PlanarTrack = CosineTrack | RandomTrack
 
-
-def check_planar(layout: Layout, track: PlanarTrack) -> None:
+def check_planar(layout: Layout, track: WagonTrack) -> None:
     """``ValueError`` unless this planar system can build ``layout`` under ``track`` (bounce and pitch, one rail)."""
     # each body's translation and rotation in its layout's plane, built alike in Exudyn's x-y plane (module docstring)
     layout.check_supported("the Exudyn planar wagon", coordinates=PLANAR_COORDINATES, planar=True,

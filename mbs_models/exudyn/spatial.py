@@ -61,12 +61,10 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from mbs_models.exudyn.builder import BuiltBody, Ground, WagonSystem
+from mbs_models.exudyn.builder import BuiltBody, Ground, WagonSystem, WagonTrack
 from mbs_models.exudyn.solver import silent_settings
 from wagon.layout import Contact, Layout, LayoutBody, Point, Suspension
 from wagon.track import CosineRail, CosineTrack, RandomTrack
-
-SpatialTrack = CosineTrack | RandomTrack
 
 #: Joint of each coordinate, in the order the tree chains them: bounce, then roll, then pitch about the
 #: rolled lateral axis (``R = R_x(phi) R_z(-theta)``, docs/model.md §2.5).
@@ -91,7 +89,7 @@ def contact_rails(layout: Layout, track: CosineTrack) -> tuple[CosineRail, ...]:
     return tuple(named[c.rail] if c.rail in named else track.centre_line() for c in layout.contacts)
 
 
-def check_spatial(layout: Layout, track: SpatialTrack) -> None:
+def check_spatial(layout: Layout, track: WagonTrack) -> None:
     """``ValueError`` unless this system can build ``layout`` under ``track`` (cosine or random, known coordinates).
 
     On the random track every contact reads a rail of the stored profile (``left``, ``right``, or the centre line
