@@ -1,16 +1,17 @@
 """What one spring-damper on a kinematic tree costs per Exudyn step: ``python -m benchmarks.exudyn_tree_marker``.
 
-The full wagon's car body and bogies are ``ObjectKinematicTree`` bodies (mbs_models/exudyn/spatial.py, docs/model.md
-§2.5), and every suspension end on one of them is a ``MarkerKinematicTreeRigid``: 16 such markers per wagon
-(the four secondary suspensions have both ends on trees, the eight primary ones one end). A tree marker
-recomputes the tree's kinematics each time a connector reads it, so these markers, not the contacts, set the
-cost of a full-wagon step.
+The full wagon's car body and bogies (in pitch and roll) need a formulation whose held coordinates do not spoil the
+free ones under Exudyn's explicit constraint elimination (``findings/exudyn_constraint_coupled_mass.py``). Two are
+exact: an ``ObjectKinematicTree`` holding exactly the body's coordinates, with every suspension end on a
+``MarkerKinematicTreeRigid`` (16 per wagon), and the engine's choice, a ``NodeRigidBodyRxyz`` rigid body whose
+held coordinates carry :data:`mbs_models.exudyn.solver.HELD_COORDINATE_INERTIA`
+(:func:`mbs_models.exudyn.spatial._add_rigid_body`, ``MarkerBodyPosition``; docs/model.md §2.5). A tree marker
+recomputes the tree's kinematics each time a connector reads it, which made the tree's markers most of a
+full-wagon step; this benchmark measures that cost against the rigid body's, the reason for the engine's choice.
 
-This micro-benchmark isolates that cost. One body, the full layout's car body, is built as the engine builds it
-(:func:`mbs_models.exudyn.spatial._add_tree`), and ``n`` vertical ``ObjectConnectorCartesianSpringDamper`` tie points
-of it to ground; the same with the body as a constrained ``NodeRigidBodyRxyz`` rigid body
-(:func:`mbs_models.exudyn.spatial._add_rigid_body`, ``MarkerBodyPosition``) gives the cost of an ordinary marker. The
-cost per connector per step is the least-squares slope of the best RK44 wall time per step over ``n``; both
+One body, the full layout's car body, is built both ways, and ``n`` vertical ``ObjectConnectorCartesianSpringDamper``
+tie points of it to ground. The tree is built here (:func:`_add_tree`, the formulation the engine used before).
+The cost per connector per step is the least-squares slope of the best RK44 wall time per step over ``n``; both
 bodies are timed in this process, one after the other, so only their difference and ratio mean anything on a
 loaded machine. Output is plain text; nothing is written to disk.
 """
@@ -25,16 +26,38 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from mbs_models.exudyn.builder import reference_heights_m
+from mbs_models.exudyn.builder import BuiltBody, reference_heights_m
 from mbs_models.exudyn.solver import DEFAULT_SOLVER, ChunkSolver, StepGrid
-from mbs_models.exudyn.spatial import _add_rigid_body, _add_tree
-from wagon.layout import layout
+from mbs_models.exudyn.spatial import _add_rigid_body
+from wagon.layout import LayoutBody, layout
 from wagon.parameters import load_preset
 
 #: Connector counts timed by default: none (the body alone), then up to the full wagon's 16 tree markers.
 DEFAULT_COUNTS: tuple[int, ...] = (0, 4, 8, 16)
 
 BODY_KINDS = ("tree", "rigid")
+
+#: The tree's joint of each coordinate, in the order it chains them: bounce, then roll, then pitch about the rolled
+#: lateral axis (``R = R_x(phi) R_z(-theta)``, docs/model.md §2.5), the rigid body's rotation with its yaw held.
+_JOINTS = {"z": exu.JointType.PrismaticY, "roll": exu.JointType.RevoluteX, "pitch": exu.JointType.RevoluteZ}
+
+
+def _add_tree(mbs: exu.MainSystem, body: LayoutBody, height_m: float, gravity: float) -> BuiltBody:
+    """The body as a kinematic tree in its own coordinates: massless links carry the joints before the last one,
+    which holds the body's mass and inertia ``diag(J_roll, J_yaw, J_pitch)`` (Exudyn's body axes)."""
+    joints = [c for c in _JOINTS if c in body.coordinates]
+    n = len(joints)
+    node = mbs.AddNode(eii.NodeGenericODE2(referenceCoordinates=[0.0] * n, initialCoordinates=[0.0] * n,
+                                           initialCoordinates_t=[0.0] * n, numberOfODE2Coordinates=n))
+    inertia = np.diag([body.roll_inertia_kg_m2, body.yaw_inertia_kg_m2, body.pitch_inertia_kg_m2])
+    tree = mbs.AddObject(eii.ObjectKinematicTree(
+        nodeNumber=node, baseOffset=[body.s_m, height_m, 0.0], gravity=[0.0, -gravity, 0.0],
+        jointTypes=[_JOINTS[c] for c in joints], linkParents=list(range(-1, n - 1)),
+        jointTransformations=exu.Matrix3DList([np.eye(3)] * n), jointOffsets=exu.Vector3DList([[0.0, 0.0, 0.0]] * n),
+        linkInertiasCOM=exu.Matrix3DList([np.zeros((3, 3))] * (n - 1) + [inertia]),
+        linkCOMs=exu.Vector3DList([[0.0, 0.0, 0.0]] * n), linkMasses=[0.0] * (n - 1) + [body.mass_kg],
+    ))
+    return BuiltBody(node, tree, tuple(joints.index(c) for c in body.coordinates))
 
 
 @dataclass(frozen=True)
@@ -46,7 +69,7 @@ class MarkerCost:
     counts : tuple of int
         Connectors timed.
     tree_us, rigid_us : tuple of float
-        Best wall time per RK44 step [us] for each count: the body as a kinematic tree, as a rigid body.
+        Best wall time per RK44 step [us] for each count: the body as a kinematic tree, as the engine's rigid body.
     tree_per_connector_us, rigid_per_connector_us : float
         Least-squares slope of those over ``counts`` [us per connector per step].
     steps, repeats : int
@@ -82,13 +105,16 @@ def _system(kind: str, n_connectors: int) -> tuple[exu.SystemContainer, exu.Main
     ground = mbs.AddObject(eii.ObjectGround())
     ground_node = mbs.AddNode(eii.NodePointGround())
     ground_coordinate = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
-    handle = (_add_tree if kind == "tree" else _add_rigid_body)(mbs, body, height, gravity, ground_coordinate)
+    if kind == "tree":
+        handle = _add_tree(mbs, body, height, gravity)
+    else:
+        handle = _add_rigid_body(mbs, body, height, gravity, ground_coordinate)
     for i in range(n_connectors):
         point, sus = attachments[i % len(attachments)]
         local = [point.s_m, 0.0, point.y_m]
         if kind == "tree":
             marker = mbs.AddMarker(eii.MarkerKinematicTreeRigid(
-                objectNumber=handle.object, linkNumber=handle.last_link, localPosition=local))
+                objectNumber=handle.object, linkNumber=len(handle.coordinate_index) - 1, localPosition=local))
         else:
             marker = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=handle.object, localPosition=local))
         anchor = mbs.AddMarker(eii.MarkerBodyPosition(
@@ -107,7 +133,8 @@ def step_us(kind: str, n_connectors: int, steps: int, repeats: int) -> float:
     """Best wall time per RK44 step [us] of one solve of ``steps`` engine-default steps (:func:`_system`)."""
     _sc, mbs = _system(kind, n_connectors)  # the container must outlive the solves
     h = DEFAULT_SOLVER.max_step_s
-    chunk = ChunkSolver(DEFAULT_SOLVER, StepGrid(h))
+    # the rigid car body's held inertia (an ObjectGenericODE2) refuses a per-body mass inverse
+    chunk = ChunkSolver(DEFAULT_SOLVER, StepGrid(h), mass_inverse_per_body=kind == "tree")
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()

@@ -18,8 +18,8 @@ side by side mean anything on a shared machine):
   smoke run checks them): the reference's tangent period split into the right-hand side, the exact Jacobian's
   assembly and the product ``J Y`` per RK4 stage (compiled loops over the kernels' own functions), with
   cProfile's share of ``flow_tangent`` in the shooting; Exudyn's cost of a spring-damper on a kinematic-tree
-  marker against a rigid-body marker (:mod:`benchmarks.exudyn_tree_marker`), with what the full wagon's 16 tree
-  markers predict for its step.
+  marker against the engine's rigid-body marker (:mod:`benchmarks.exudyn_tree_marker`), with what the full wagon's
+  16 suspension ends would cost on tree markers (the formulation its held-inertia rigid bodies replaced).
 
 At the smoke scale the Exudyn shooting is cut to one Newton iteration (``max_iter=1``, no relaxation) at
 300 km/h with RK44 steps of 1 ms (a tenth of the steps of a 100 km/h period at the default 0.1 ms), and every
@@ -341,25 +341,26 @@ def _tangent_profile_row(size: FullSize, shots: dict[str, _Shot]) -> Row:
 def _marker_row(size: FullSize, full_step_us: float | None) -> Row:
     """Row 8h: Exudyn's cost per spring-damper on a kinematic-tree marker (benchmarks.exudyn_tree_marker)."""
     from benchmarks.exudyn_tree_marker import marker_cost
-    from mbs_models.exudyn.spatial import is_tree
+    from mbs_models.exudyn.spatial import is_coupled
     from wagon.layout import layout
     from wagon.parameters import load_preset
 
     c = marker_cost(steps=size.marker_steps, repeats=size.profile_repeats)
     lay = layout(load_preset(FULL_PRESET), "full")
-    trees = {b.name for b in lay.bodies if is_tree(b)}
+    trees = {b.name for b in lay.bodies if is_coupled(b)}
     n_tree = sum(1 for s in lay.suspensions for p in (s.upper, s.lower) if not p.is_ground and p.body in trees)
     predicted = n_tree * c.tree_per_connector_us
     table = "; ".join(f"n={n}: tree {t:.1f}, rigid {r:.1f}" for n, t, r in zip(c.counts, c.tree_us, c.rigid_us,
                                                                               strict=True))
     share = ("" if full_step_us is None else
-             f" The full wagon has {n_tree} suspension ends on tree markers (car body and bogies): {predicted:.0f} us "
-             f"of its {full_step_us:.0f} us step (row 8c), {100.0 * predicted / full_step_us:.0f} %.")
+             f" The full wagon has {n_tree} suspension ends on the car body and bogies: on tree markers they would "
+             f"cost {predicted:.0f} us, against its {full_step_us:.0f} us step on rigid bodies (row 8c).")
     return Row(
         workload="8h profile: Exudyn spring-damper on a kinematic-tree marker",
         unit="us/step/connector",
-        baseline=c.rigid_per_connector_us, baseline_label="the same connector on a rigid-body marker",
-        ours=c.tree_per_connector_us, ours_label="MarkerKinematicTreeRigid (car body as the engine builds it)",
+        baseline=c.rigid_per_connector_us,
+        baseline_label="the same connector on the engine's rigid body (held inertia)",
+        ours=c.tree_per_connector_us, ours_label="MarkerKinematicTreeRigid (the car body as a kinematic tree)",
         ratio=ratio_or_none(c.tree_per_connector_us, c.rigid_per_connector_us),
         ratio_meaning="tree / rigid-body marker (cost ratio)", target=None,
         notes=f"benchmarks.exudyn_tree_marker.marker_cost: the full layout's car body with n vertical spring-dampers "

@@ -106,8 +106,9 @@ def main() -> None:
                    "the unconstrained acceleration M^-1 f, which is exact only when M does not couple them to the "
                    "free ones: a rigid body in roll and pitch with its yaw held gets a wrong roll acceleration, "
                    "and the RK44 step follows it.",
-        "study_action": "The full wagon's bodies in pitch and roll are ObjectKinematicTrees holding exactly their "
-                        "coordinates, so no constraint is involved (mbs_models/exudyn/spatial.py).",
+        "study_action": "The full wagon's bodies in pitch and roll carry an inertia of 1e30 on their held "
+                        "coordinates (an ObjectGenericODE2 on the node, mbs_models/exudyn/spatial.py): the "
+                        "eliminated components are then ~f / 1e30 and the free ones the constrained body's.",
         "reproduces": bool(roll_error > 1.0e-4 and closer == "eliminated"),
     }))
 

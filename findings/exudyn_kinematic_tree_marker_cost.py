@@ -161,10 +161,11 @@ def main() -> None:
                    "connector on a rigid-body marker (MarkerBodyPosition): each tree marker recomputes the whole "
                    "tree's kinematics at every evaluation. Measured on one body built both ways, with end states "
                    "that agree, so both do the same work.",
-        "study_action": "The full wagon keeps its car body and bogies as kinematic trees, whose mass matrix is "
-                        "exact where a constrained rigid body's is not (exudyn_constraint_coupled_mass.py), and "
-                        "pays the cost of their suspension ends on tree markers; benchmarks workload 8h "
-                        "(python -m benchmarks.exudyn_tree_marker) measures its share of a full-wagon step.",
+        "study_action": "The full wagon builds its car body and bogies as rigid bodies whose held coordinates carry "
+                        "an inertia of 1e30 (mbs_models/exudyn/spatial.py), exact where a plain constrained rigid "
+                        "body is not (exudyn_constraint_coupled_mass.py), instead of the kinematic trees it used "
+                        "before; benchmarks workload 8h (python -m benchmarks.exudyn_tree_marker) measures what "
+                        "their suspension ends would cost on tree markers.",
         "reproduces": bool(ratio > RATIO_THRESHOLD and state_difference < AGREEMENT),
     }))
 

@@ -13,7 +13,7 @@ from wagon.model import AutonomousModel, LinearModes, Model, SolverSettings, Sta
 from wagon.parameters import WagonParameters, load_preset
 
 CASES = [(e, m, k) for e, spec in ENGINES.items() for m in spec.models for k in spec.kinematics]
-#: The full wagon's cases (17 DOF; Exudyn's kinematic trees cost about 14 half wagons a step) run in the
+#: The full wagon's cases (17 DOF; an Exudyn step costs several half wagons') run in the
 #: integration tier; the quarter and half cases check every rule in the default run.
 TIERED_CASES = [pytest.param(c, marks=pytest.mark.integration) if c[1] == "full" else c for c in CASES]
 SPEED = 100 / 3.6  # m/s, the paper's headline speed (below the lateral presets' critical speeds: centred running

@@ -147,7 +147,7 @@ def test_pitched_and_rolled_point_moves_down_by_exact_kinematics(full):
     assert f_ours[i("carbody", "roll")] == pytest.approx(f_phi, rel=1e-11)
 
 
-def test_tree_mass_matrix_is_the_constrained_body_with_its_yaw_inertia(full):
+def test_mass_matrix_is_the_constrained_body_with_its_yaw_inertia(full):
     """At pitch ``theta`` the car body's roll inertia is ``J_roll cos^2 + J_yaw sin^2`` (docs/model.md §2.5)."""
     ps = _system(full)
     y = np.zeros(2 * full.n_dof)
@@ -166,8 +166,29 @@ def test_tree_mass_matrix_is_the_constrained_body_with_its_yaw_inertia(full):
     assert np.abs(block - np.diag(np.diag(block))).max() <= 1e-12 * body.pitch_inertia_kg_m2
 
 
+def test_held_inertia_makes_the_eliminated_acceleration_the_constrained_one(full):
+    """What the explicit solver integrates, ``M^-1 f`` with the held components zeroed, is the constrained system's
+    ``M_ff^-1 f_f`` on the engine's full wagon, turned in pitch and roll and moving (mbs_models/exudyn/spatial.py:
+    the held coordinates' inertia of 1e30). Without it the car body's roll is off by ~1e-3 (next test)."""
+    ps = _system(full)
+    y = np.zeros(2 * full.n_dof)
+    n = full.n_dof
+    for body, pitch, roll in (("carbody", 1e-3, 2e-3), ("bogie1", -2e-3, 1e-3), ("bogie2", 3e-3, -2e-3)):
+        y[full.state_names.index(f"{body}_pitch")] = pitch
+        y[full.state_names.index(f"{body}_roll")] = roll
+        y[n + full.state_names.index(f"{body}_pitch")] = 0.02
+        y[n + full.state_names.index(f"{body}_roll")] = -0.01
+    ps.set_state(y[None, :])
+    f, mass = _rhs_and_mass(ps.mbs)
+    free = ps.dof_index[0]
+    eliminated = np.linalg.solve(mass, f)[free]
+    constrained = np.linalg.solve(mass[np.ix_(free, free)], f[free])
+    scale = np.abs(constrained).max()
+    assert np.abs(eliminated - constrained).max() <= 1e-13 * scale
+
+
 def test_constrained_rigid_body_under_an_explicit_solver_is_not_the_constrained_body():
-    """Why the car body and bogies are kinematic trees (mbs_models/exudyn/spatial.py): Exudyn's explicit solvers
+    """Why the car body and bogies carry a held inertia (mbs_models/exudyn/spatial.py): Exudyn's explicit solvers
     zero the constrained components of the unconstrained ``M^-1 f``, which is wrong when ``M`` couples
     them to the free ones (roll and yaw of a pitched body). Measured here on the car body's inertias."""
     body = layout(PARAMS, "full").body("carbody")

@@ -5,7 +5,7 @@ order, once per copy) and asks its family for the Exudyn items of each piece:
 
 * :class:`mbs_models.exudyn.planar.PlanarSystem`: a 2D rigid body or a 1D mass per body in the layout's plane,
   a coordinate spring-damper at each wheelset coordinate (docs/model.md §2.1-2.2);
-* :class:`mbs_models.exudyn.spatial.SpatialSystem`: a 3D rigid body or a kinematic tree per body, a Cartesian
+* :class:`mbs_models.exudyn.spatial.SpatialSystem`: a 3D rigid body per body, a Cartesian
   spring-damper at each wheel's contact point (docs/model.md §2.5).
 
 What both share is here, once: the ground, each wheel's Hertz law from the track (its cosine rail, or its rail
@@ -79,8 +79,6 @@ class BuiltBody:
     node: exu.NodeIndex
     object: exu.ObjectIndex
     coordinate_index: tuple[int, ...]  # the node's ODE2 coordinate of each of the body's coordinates, state order
-    tree: bool = False
-    last_link: int = 0
 
 
 @dataclass(frozen=True)
@@ -99,7 +97,7 @@ class WagonSystem(ExudynCopies):
 
     A family implements the hooks: :meth:`check`, :meth:`signs`, :meth:`rails`, :meth:`add_body`,
     :meth:`add_suspension`, :meth:`add_contact_connector` and :meth:`wheel_force`, and sets
-    :attr:`VERTICAL_CONTACT` and :attr:`TAG`.
+    :attr:`VERTICAL_CONTACT` and :attr:`TAG`; it may override :meth:`inverts_mass_per_body`.
     """
 
     #: The wheel's law on the vertical components of a Cartesian spring-damper (True) or on a coordinate
@@ -127,6 +125,9 @@ class WagonSystem(ExudynCopies):
         self.check(layout, track)
         self.layout = layout
         self.n_dof = layout.n_dof
+        #: Whether Exudyn's explicit solvers may invert this system's mass matrix body by body
+        #: (``mbs_models.exudyn.solver.dynamic_settings``).
+        self.mass_inverse_per_body = self.inverts_mass_per_body(layout)
         #: Our sign of each DOF against Exudyn's, in state order.
         self.coordinate_signs = self.signs(layout)
         self.SC = exu.SystemContainer()
@@ -187,6 +188,12 @@ class WagonSystem(ExudynCopies):
         self._handles = tuple(handles)
         self._index = np.array([h.coordinates for h in handles], dtype=int)  # (k, n_dof)
         self.n_ode2 = int(mbs.systemData.ODE2Size())
+
+    @staticmethod
+    def inverts_mass_per_body(layout: Layout) -> bool:
+        """Whether the bodies' mass matrices may be inverted one by one: yes, unless a family adds an item that
+        couples mass across a node's coordinates outside its body (``mbs_models.exudyn.solver.dynamic_settings``)."""
+        return True
 
     def _cosine_wheel(self, track: WagonTrack, i: int, rail: CosineRail | None, speed_m_s: float, flat_track: bool,
                       params: WagonParameters) -> WheelContact:

@@ -289,7 +289,7 @@ class ExudynModel(WagonShape):
         t_eval = simulation_times(t_eval, t0)
         self._check_reach(float(t_eval[-1]), speed)
         ps = self._system(1, speed, flat_track=False)
-        chunk = ChunkSolver(self.solver, self._grid(speed))
+        chunk = ChunkSolver(self.solver, self._grid(speed), mass_inverse_per_body=ps.mass_inverse_per_body)
         ys = np.empty((t_eval.size, 2 * n))
         forces = np.empty((t_eval.size, self.n_wheels))
         accelerations = np.empty((t_eval.size, n))
@@ -305,7 +305,8 @@ class ExudynModel(WagonShape):
         h = chunk.grid.step_s
         on_grid = self.solver.method == "rk44"
         if status.ok:
-            ode2_accelerations = ODE2Accelerations(ps.mbs)  # evaluates each sample's state; never steps
+            # evaluates each sample's state; never steps
+            ode2_accelerations = ODE2Accelerations(ps.mbs, mass_inverse_per_body=ps.mass_inverse_per_body)
             for j, t in enumerate(t_eval):
                 t_end = float(t)
                 if on_grid:
@@ -364,7 +365,8 @@ class ExudynModel(WagonShape):
         ps = self._system(y0s.shape[0], speed, flat_track=False)
         ps.set_state(y0s)
         self._prime_track(ps, float(t0))
-        ok, message = ChunkSolver(self.solver, self._grid(speed)).run(ps.mbs, float(t0), float(t0 + duration))
+        chunk = ChunkSolver(self.solver, self._grid(speed), mass_inverse_per_body=ps.mass_inverse_per_body)
+        ok, message = chunk.run(ps.mbs, float(t0), float(t0 + duration))
         y = ps.get_state()
         if not ok:
             return FlowResult(y=y, status=Status.SOLVER_FAILURE, message=message)

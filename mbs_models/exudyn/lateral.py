@@ -69,7 +69,14 @@ import numba
 import numpy as np
 
 from mbs_models.exudyn.copies import ExudynCopies
-from mbs_models.exudyn.solver import DEFAULT_SOLVER, GRID_TOLERANCE, StepGrid, silent_settings, solve_chunk
+from mbs_models.exudyn.solver import (
+    DEFAULT_SOLVER,
+    GRID_TOLERANCE,
+    HELD_COORDINATE_INERTIA,
+    StepGrid,
+    silent_settings,
+    solve_chunk,
+)
 from wagon.creep import flange_force, wheelset_creep
 from wagon.layout import LATERAL_KINDS, Layout, Point, layout
 from wagon.model import (
@@ -108,7 +115,7 @@ CONTACT_FUNCTIONS = ("compiled", "python")
 #: 1e-26 m/s^2 for any longitudinal spring force of the presets (< 1e4 N), so a stage moves ``x`` by < 1e-33 m,
 #: nothing against the 1e-16 m round-off of a lever of 1 m; the body's own mass is lost in the sum, which the held
 #: coordinate never reads.
-HELD_LONGITUDINAL_INERTIA_KG = 1.0e30
+HELD_LONGITUDINAL_INERTIA_KG = HELD_COORDINATE_INERTIA
 
 #: Exudyn's coordinate index in a ``NodeRigidBody2D`` of each layout coordinate the lateral kinds have.
 _NODE_COORDINATE = {"y": 1, "yaw": 2}

@@ -69,6 +69,14 @@ DIFFERENTIATION_RELATIVE_EPSILON = 1.0e-7
 #: Explicit methods (the ones that never need a system Jacobian).
 EXPLICIT_METHODS = ("rk44", "dopri5")
 
+#: Inertia [kg or kg m^2] an ``ObjectGenericODE2`` adds to a coordinate that a ground constraint holds, where the
+#: mass matrix couples it to the free ones. The explicit solvers eliminate a held coordinate by zeroing its
+#: component of the unconstrained ``M^-1 f`` (``findings/exudyn_constraint_coupled_mass.py``); with this inertia on
+#: it that component is ``~f / 1e30``, nothing against the round-off of any force of the presets (< 1e7 N, N m), so
+#: zeroing it changes nothing and the free components are the constrained system's ``M_ff^-1 f_f``: the Schur
+#: complement ``M_ff - M_fh M_hh^-1 M_hf`` is ``M_ff`` to 1e-30 relative.
+HELD_COORDINATE_INERTIA = 1.0e30
+
 
 def check_method(solver: SolverSettings) -> SolverSettings:
     if solver.method not in METHODS:
@@ -105,18 +113,25 @@ def static_settings() -> exu.SimulationSettings:
     return ss
 
 
-def dynamic_settings(solver: SolverSettings) -> exu.SimulationSettings:
+def dynamic_settings(solver: SolverSettings, *, mass_inverse_per_body: bool = True) -> exu.SimulationSettings:
+    """Settings of a time integration with ``solver``.
+
+    ``mass_inverse_per_body``: whether the explicit solvers may invert the mass matrix body by body. A system
+    with an ``ObjectGenericODE2`` carrying mass (:data:`HELD_COORDINATE_INERTIA`) needs ``False``:
+    ``CObjectGenericODE2::ComputeMassMatrix`` refuses a per-body inverse, and the sparse system matrix is
+    factorised instead.
+    """
     ss = silent_settings()
     ti = ss.timeIntegration
     ti.explicit.computeEndOfStepAccelerations = False  # would double the cost of each step
     if solver.method in EXPLICIT_METHODS:
-        # Each stage solves M a = f. Every body has its own node and a constant diagonal mass
-        # matrix, and the only constraints fix coordinates to ground, which the explicit solvers
-        # eliminate: so the inverse per body (Exudyn's documented condition) is the exact inverse,
-        # and the sparse container makes the product O(n) instead of the dense O(n^2) that cost
-        # 40-50 % of a step with 25-41 copies (benchmarks.exudyn_step_cost). Results agree to round-off.
+        # Each stage solves M a = f. Every body has its own node, and the only constraints fix
+        # coordinates to ground, which the explicit solvers eliminate: so the inverse per body
+        # (Exudyn's documented condition) is the exact inverse, and the sparse container makes the
+        # product O(n) instead of the dense O(n^2) that cost 40-50 % of a step with 25-41 copies
+        # (benchmarks.exudyn_step_cost). Results agree to round-off.
         ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
-        ti.explicit.computeMassMatrixInversePerBody = True
+        ti.explicit.computeMassMatrixInversePerBody = mass_inverse_per_body
     if solver.method == "dopri5":
         ti.automaticStepSize = True
         ti.adaptiveStep = True
@@ -183,10 +198,10 @@ class ChunkSolver:
     solve.
     """
 
-    def __init__(self, solver: SolverSettings, grid: StepGrid) -> None:
+    def __init__(self, solver: SolverSettings, grid: StepGrid, *, mass_inverse_per_body: bool = True) -> None:
         self.solver = solver
         self.grid = grid
-        self.settings = dynamic_settings(solver)
+        self.settings = dynamic_settings(solver, mass_inverse_per_body=mass_inverse_per_body)
         self.settings.timeIntegration.solverType = METHODS[solver.method]
         if solver.method == "genalpha":
             self._engine: exu.MainSolverImplicitSecondOrder | exu.MainSolverExplicit = (
@@ -225,11 +240,13 @@ class ODE2Accelerations:
     mbs : exudyn.MainSystem
         Assembled, with its initial and current configuration equal (initialising the solver reads the
         initial one and resets the system time to 0: set the time after).
+    mass_inverse_per_body : bool
+        As :func:`dynamic_settings`.
     """
 
-    def __init__(self, mbs: exu.MainSystem) -> None:
+    def __init__(self, mbs: exu.MainSystem, *, mass_inverse_per_body: bool = True) -> None:
         self._engine = exu.MainSolverExplicit()
-        settings = dynamic_settings(DEFAULT_SOLVER)
+        settings = dynamic_settings(DEFAULT_SOLVER, mass_inverse_per_body=mass_inverse_per_body)
         settings.timeIntegration.solverType = METHODS[DEFAULT_SOLVER.method]
         self._engine.InitializeSolver(mbs, settings)
         self._n_ode2 = int(mbs.systemData.ODE2Size())

@@ -11,34 +11,37 @@ Exudyn vs reference/exact is pure engine error):
   ``s sin(theta) cos(phi) + y sin(phi)``: so ``theta = -b`` and ``phi = +a``. Bounce and pitch flip
   sign, roll does not (:data:`SIGN`); the planar system's uniform flip is the special case without
   roll. The same signs hold for a rigid body node's angles ``a`` (first) and ``b`` (third).
-* **Bodies with one rotation or none** (the wheelsets, in bounce and roll): ``NodeRigidBodyRxyz`` +
-  ``ObjectRigidBody`` (rotation ``R_x(a) R_y(yaw) R_z(b)``), every coordinate the body lacks (``x``,
-  lateral ``z``, yaw, and spin ``b`` for a wheelset) fixed to ground by an ``ObjectConnectorCoordinate``,
-  which the explicit solvers eliminate.
-* **Bodies in pitch and roll** (car body, bogies): an ``ObjectKinematicTree`` on a ``NodeGenericODE2``
-  holding exactly the body's coordinates: a ``PrismaticY`` joint (bounce), then ``RevoluteX`` (roll), then
-  ``RevoluteZ`` (pitch), with the mass and the inertia tensor ``diag(J_roll, J_yaw, J_pitch)`` (body axes)
-  on the last link and massless links before it. Exudyn's composite-rigid-body mass matrix is then the
-  constrained body's, ``J_roll cos^2 b + J_yaw sin^2 b`` in roll (the yaw inertia enters through the
-  roll-pitch coupling, docs/model.md §2.5), and no constraint is involved.
-
-  Why not a constrained ``ObjectRigidBody`` for these too: Exudyn's explicit solvers "eliminate" ground
-  constraints by computing the *unconstrained* acceleration ``M^-1 f`` and zeroing its constrained
-  components (``CSolverExplicitTimeInt::EliminateCoordinateConstraints``). That is exact only when ``M``
-  does not couple the constrained coordinates to the free ones, which holds with at most one free rotation
-  (``M`` is then block diagonal) but not for a body in pitch and roll: ``M_roll,yaw = (J_roll - J_yaw)
+* **Bodies**: ``NodeRigidBodyRxyz`` + ``ObjectRigidBody`` (rotation ``R_x(a) R_y(yaw) R_z(b)``), every
+  coordinate the body lacks (``x``, lateral ``z``, yaw, and ``a`` or ``b`` where the body lacks roll or pitch)
+  fixed to ground by an ``ObjectConnectorCoordinate``, which the explicit solvers eliminate.
+* **Bodies in pitch and roll** (car body, bogies) carry their own inertia tensor ``diag(J_roll, J_yaw, J_pitch)``
+  (body axes), and an ``ObjectGenericODE2`` on the node adds the inertia
+  :data:`mbs_models.exudyn.solver.HELD_COORDINATE_INERTIA` (1e30) to each held coordinate. Why: Exudyn's explicit
+  solvers "eliminate" ground constraints by computing the *unconstrained* acceleration ``M^-1 f`` and zeroing
+  its constrained components (``CSolverExplicitTimeInt::EliminateCoordinateConstraints``). That is exact only
+  when ``M`` does not couple the constrained coordinates to the free ones, which holds with at most one free
+  rotation (``M`` is then block diagonal) but not for a body in pitch and roll: ``M_roll,yaw = (J_roll - J_yaw)
   sin b cos b``. Measured with the car body's inertias at 1 mrad pitch, 2 mrad roll and rates of 0.02 and
-  0.01 rad/s, the roll acceleration of the constrained rigid body is wrong by 2.6e-3 (relative; 1.2e-4 at
-  rest), a thousand times the engine tolerance, while the
-  kinematic tree gives the constrained value to round-off (``tests/test_full_exudyn.py``). The tree costs
-  more per step: each of its markers recomputes the tree's kinematics.
+  0.01 rad/s, the roll acceleration of the plain constrained rigid body is wrong by 2.6e-3 (relative; 1.2e-4 at
+  rest), a thousand times the engine tolerance (``findings/exudyn_constraint_coupled_mass.py``). With the held
+  inertia the unconstrained acceleration of a held coordinate is ``~f / 1e30`` and the free ones are the
+  constrained body's ``M_ff^-1 f_f`` (the Schur complement ``M_ff - M_fh M_hh^-1 M_hf`` is ``M_ff`` to 1e-30):
+  the constrained mass matrix, ``J_roll cos^2 b + J_yaw sin^2 b`` in roll (the yaw inertia enters through the
+  roll-pitch coupling, docs/model.md §2.5), to round-off (``tests/test_full_exudyn.py``). The ``ObjectGenericODE2``
+  refuses Exudyn's per-body mass inverse, so these systems factorise their sparse mass matrix at each stage
+  (:meth:`SpatialSystem.inverts_mass_per_body`).
+
+  The formulation it replaced, an ``ObjectKinematicTree`` per body holding exactly its coordinates, is exact too
+  (the two agree to 1e-13 over 0.1 s, and each agrees with the reference as well), but every suspension end on a
+  tree is a ``MarkerKinematicTreeRigid`` that recomputes the tree's kinematics at each evaluation
+  (``findings/exudyn_kinematic_tree_marker_cost.py``): a full-wagon period at 100 km/h took 0.55 s on trees and
+  takes 0.26 s on these bodies (one copy; 38 s and 17 s for the 69 copies of a central-difference monodromy).
 * **Suspensions**: ``ObjectConnectorCartesianSpringDamper`` between the two attachment points
-  (``MarkerKinematicTreeRigid`` or ``MarkerBodyPosition``), stiffness and damping only along global
+  (``MarkerBodyPosition``), stiffness and damping only along global
   ``y`` (vertical): the force is linear in the vertical offset of the points and acts vertically at the
   displaced points, the exact kinematics of §2.5 with no spurious horizontal force (as in
   :mod:`mbs_models.exudyn.planar`).
-* **Gravity**: the kinematic tree's own ``gravity`` ``(0, -g, 0)`` on its links' masses; a
-  ``LoadForceVector`` ``(0, -m g, 0)`` at a rigid body's centre.
+* **Gravity**: a ``LoadForceVector`` ``(0, -m g, 0)`` at each body's centre.
 * **Wheel-rail contact**: an ``ObjectConnectorCartesianSpringDamper`` from a ground point at the wheel's
   reference contact point to the wheel's contact point on the wheelset, zero stiffness, with the Hertz law
   of its rail (left or right) on the vertical components as a spring-force user function
@@ -62,14 +65,12 @@ import exudyn.itemInterface as eii
 import numpy as np
 
 from mbs_models.exudyn.builder import BuiltBody, Ground, WagonSystem, WagonTrack
-from mbs_models.exudyn.solver import silent_settings
+from mbs_models.exudyn.solver import HELD_COORDINATE_INERTIA, silent_settings
 from wagon.layout import Contact, Layout, LayoutBody, Point, Suspension
 from wagon.track import CosineRail, CosineTrack, RandomTrack
 
-#: Joint of each coordinate, in the order the tree chains them: bounce, then roll, then pitch about the
-#: rolled lateral axis (``R = R_x(phi) R_z(-theta)``, docs/model.md §2.5).
-TREE_ORDER: tuple[str, ...] = ("z", "roll", "pitch")
-_JOINTS = {"z": exu.JointType.PrismaticY, "roll": exu.JointType.RevoluteX, "pitch": exu.JointType.RevoluteZ}
+#: Index of each of our coordinates among a ``NodeRigidBodyRxyz``'s ``[u_x, u_y, u_z, a, yaw, b]``.
+_RXYZ_INDEX = {"z": 1, "roll": 3, "pitch": 5}
 
 #: Our coordinate = SIGN * Exudyn's joint coordinate (module docstring): down is -y, pitch is -b, roll is +a.
 SIGN: dict[str, float] = {"z": -1.0, "pitch": -1.0, "roll": 1.0}
@@ -78,9 +79,6 @@ SIGN: dict[str, float] = {"z": -1.0, "pitch": -1.0, "roll": 1.0}
 #: 0.7 mm Hertz compression) and velocities [m/s, rad/s] (any size: f is at most quadratic in them).
 LINEARISATION_STEP_M = 1.0e-8
 LINEARISATION_STEP_VELOCITY = 1.0e-3
-
-_I3 = np.eye(3)
-_ZERO3 = np.zeros((3, 3))
 
 
 def contact_rails(layout: Layout, track: CosineTrack) -> tuple[CosineRail, ...]:
@@ -95,7 +93,7 @@ def check_spatial(layout: Layout, track: WagonTrack) -> None:
     On the random track every contact reads a rail of the stored profile (``left``, ``right``, or the centre line
     a planar layout built here reads); on the cosine track a centre-line wheel needs identical rails.
     """
-    layout.check_supported("the Exudyn 3D wagon", coordinates=tuple(_JOINTS))
+    layout.check_supported("the Exudyn 3D wagon", coordinates=tuple(_RXYZ_INDEX))
     if isinstance(track, RandomTrack):
         return
     if not isinstance(track, CosineTrack):
@@ -103,48 +101,14 @@ def check_spatial(layout: Layout, track: WagonTrack) -> None:
     contact_rails(layout, track)
 
 
-def is_tree(body: LayoutBody) -> bool:
-    """Whether ``body`` is built as a kinematic tree (both pitch and roll) rather than a constrained rigid body.
+def is_coupled(body: LayoutBody) -> bool:
+    """Whether ``body``'s mass matrix couples its held coordinates to its free ones (both pitch and roll).
 
-    With a single rotation the rigid body's mass matrix does not couple the constrained coordinates to the
-    free ones, so Exudyn's explicit elimination of the constraints is exact (module docstring).
+    With a single rotation the rigid body's mass matrix does not couple the held coordinates to the free
+    ones, so Exudyn's explicit elimination of the constraints is exact alone (module docstring); with pitch
+    and roll the held yaw couples to roll, and the held coordinates carry :data:`HELD_COORDINATE_INERTIA`.
     """
     return "pitch" in body.coordinates and "roll" in body.coordinates
-
-
-#: Index of each of our coordinates among a ``NodeRigidBodyRxyz``'s ``[u_x, u_y, u_z, a, yaw, b]``.
-_RXYZ_INDEX = {"z": 1, "roll": 3, "pitch": 5}
-
-
-def _add_tree(
-    mbs: exu.MainSystem, body: LayoutBody, height_m: float, gravity: float, _ground: exu.MarkerIndex
-) -> BuiltBody:
-    """The body as a kinematic tree in its own coordinates (joints in :data:`TREE_ORDER`, module docstring).
-
-    Its inertia tensor is ``diag(J_roll, J_yaw, J_pitch)`` in Exudyn's body axes (x longitudinal, y
-    vertical, z lateral) on the last link.
-    """
-    joints = [c for c in TREE_ORDER if c in body.coordinates]
-    n = len(joints)
-    node = mbs.AddNode(eii.NodeGenericODE2(
-        referenceCoordinates=[0.0] * n, initialCoordinates=[0.0] * n, initialCoordinates_t=[0.0] * n,
-        numberOfODE2Coordinates=n,
-    ))
-    inertia = np.diag([body.roll_inertia_kg_m2, body.yaw_inertia_kg_m2, body.pitch_inertia_kg_m2])
-    tree = mbs.AddObject(eii.ObjectKinematicTree(
-        nodeNumber=node,
-        baseOffset=[body.s_m, height_m, 0.0],
-        gravity=[0.0, -gravity, 0.0],
-        jointTypes=[_JOINTS[c] for c in joints],
-        linkParents=list(range(-1, n - 1)),
-        jointTransformations=exu.Matrix3DList([_I3] * n),
-        jointOffsets=exu.Vector3DList([[0.0, 0.0, 0.0]] * n),
-        # massless links carry the joints before the last one, which holds the whole body
-        linkInertiasCOM=exu.Matrix3DList([_ZERO3] * (n - 1) + [inertia]),
-        linkCOMs=exu.Vector3DList([[0.0, 0.0, 0.0]] * n),
-        linkMasses=[0.0] * (n - 1) + [body.mass_kg],
-    ))
-    return BuiltBody(node, tree, tuple(joints.index(c) for c in body.coordinates), tree=True, last_link=n - 1)
 
 
 def _add_rigid_body(
@@ -152,22 +116,32 @@ def _add_rigid_body(
 ) -> BuiltBody:
     """The body as ``NodeRigidBodyRxyz`` + ``ObjectRigidBody``, every coordinate it lacks fixed to ground.
 
-    Its free rotation (if any) is roll ``a`` or pitch ``b``. The constrained axes get the free axis'
-    inertia (any positive value would do: with at most one free rotation the mass matrix does not couple
-    them to the free coordinates; equal values make it diagonal). A body without rotation takes 1 kg m^2.
+    A body in pitch and roll (:func:`is_coupled`) has its own inertia tensor ``diag(J_roll, J_yaw, J_pitch)``
+    in Exudyn's body axes (x longitudinal, y vertical, z lateral), and an ``ObjectGenericODE2`` on its node
+    adds :data:`HELD_COORDINATE_INERTIA` to each held coordinate (module docstring). A body with one rotation
+    or none gives the held axes the free axis' inertia (any positive value would do: its mass matrix does not
+    couple them to the free coordinates; equal values make it diagonal); a body without rotation takes
+    1 kg m^2.
     """
-    turning = [getattr(body, f"{c}_inertia_kg_m2") for c in body.coordinates if c != "z"]
-    spare = turning[0] if turning else 1.0
-    j_roll = body.roll_inertia_kg_m2 if "roll" in body.coordinates else spare
-    j_pitch = body.pitch_inertia_kg_m2 if "pitch" in body.coordinates else spare
-    node = mbs.AddNode(eii.NodeRigidBodyRxyz(referenceCoordinates=[body.s_m, height_m, 0.0, 0.0, 0.0, 0.0]))
-    obj = mbs.AddObject(eii.ObjectRigidBody(mass=body.mass_kg, inertia=[j_roll, spare, j_pitch, 0.0, 0.0, 0.0],
-                                            nodeNumber=node))
     own = {_RXYZ_INDEX[c] for c in body.coordinates}
-    for k in range(6):
-        if k not in own:  # explicit solvers eliminate these ground constraints
-            mk = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=k))
-            mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[ground, mk]))
+    held = [k for k in range(6) if k not in own]
+    if is_coupled(body):
+        inertia = [body.roll_inertia_kg_m2, body.yaw_inertia_kg_m2, body.pitch_inertia_kg_m2]
+    else:
+        turning = [getattr(body, f"{c}_inertia_kg_m2") for c in body.coordinates if c != "z"]
+        spare = turning[0] if turning else 1.0
+        inertia = [body.roll_inertia_kg_m2 if "roll" in body.coordinates else spare, spare,
+                   body.pitch_inertia_kg_m2 if "pitch" in body.coordinates else spare]
+    node = mbs.AddNode(eii.NodeRigidBodyRxyz(referenceCoordinates=[body.s_m, height_m, 0.0, 0.0, 0.0, 0.0]))
+    obj = mbs.AddObject(eii.ObjectRigidBody(mass=body.mass_kg, inertia=[*inertia, 0.0, 0.0, 0.0], nodeNumber=node))
+    if is_coupled(body):
+        mass = np.zeros((6, 6))
+        mass[held, held] = HELD_COORDINATE_INERTIA
+        mbs.AddObject(eii.ObjectGenericODE2(nodeNumbers=[node], massMatrix=mass, stiffnessMatrix=np.zeros((6, 6)),
+                                            dampingMatrix=np.zeros((6, 6))))
+    for k in held:  # explicit solvers eliminate these ground constraints
+        mk = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=k))
+        mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[ground, mk]))
     centre = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=obj, localPosition=[0.0, 0.0, 0.0]))
     mbs.AddLoad(eii.LoadForceVector(markerNumber=centre, loadVector=[0.0, -body.mass_kg * gravity, 0.0]))
     return BuiltBody(node, obj, tuple(_RXYZ_INDEX[c] for c in body.coordinates))
@@ -186,8 +160,13 @@ class SpatialSystem(WagonSystem):
     def signs(layout: Layout) -> np.ndarray:
         return np.array([SIGN[c] for b in layout.bodies for c in b.coordinates])
 
+    @staticmethod
+    def inverts_mass_per_body(layout: Layout) -> bool:
+        # the held inertia's ObjectGenericODE2 refuses a per-body inverse (solver.dynamic_settings)
+        return not any(is_coupled(b) for b in layout.bodies)
+
     def add_body(self, body: LayoutBody, height_m: float, gravity: float, ground: Ground) -> BuiltBody:
-        return (_add_tree if is_tree(body) else _add_rigid_body)(self.mbs, body, height_m, gravity, ground.coordinate)
+        return _add_rigid_body(self.mbs, body, height_m, gravity, ground.coordinate)
 
     def _position(self, point: Point, heights: dict[str, float]) -> np.ndarray:
         """Reference position ``(x, y, z)`` of a body point (Exudyn axes)."""
@@ -198,12 +177,7 @@ class SpatialSystem(WagonSystem):
         local = [point.s_m, 0.0, point.y_m]
         if point.is_ground:
             return self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground.object, localPosition=local))
-        body = bodies[point.body]
-        if body.tree:
-            return self.mbs.AddMarker(eii.MarkerKinematicTreeRigid(
-                objectNumber=body.object, linkNumber=body.last_link, localPosition=local
-            ))
-        return self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=body.object, localPosition=local))
+        return self.mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[point.body].object, localPosition=local))
 
     def add_suspension(
         self, sus: Suspension, bodies: dict[str, BuiltBody], heights: dict[str, float], ground: Ground
