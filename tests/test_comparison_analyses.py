@@ -56,8 +56,9 @@ def test_linear_floquet_multipliers_are_exp_lambda_T(method):
     T = 2.0 * math.pi / LINEAR_SPEED
     exact = np.linalg.eigvals(scipy.linalg.expm(_system_matrix(LINEAR) * T))
     assert orbit.converged and orbit.stable
-    # Linear map: Newton with an exact Jacobian lands in one step (FD: one more to confirm round-off).
-    assert orbit.iterations <= (1 if method == "tangent" else 2)
+    # Linear map: Newton with an exact Jacobian lands in one step; FD: forward-difference steps (one more to reach
+    # round-off) and the polishing step with the last of them (comparison.dynamics.orbits._polish).
+    assert orbit.iterations <= (1 if method == "tangent" else 3)
     # forward FD: round-off eps |P| / h with h = 1e-8 * 1e-3 (FD_MIN_SCALE) ~ 2e-5; others: RK4 error.
     tol = 1e-4 if method == "fd-forward" else RK4_TOL
     assert np.sort_complex(orbit.multipliers) == pytest.approx(np.sort_complex(exact), abs=tol)

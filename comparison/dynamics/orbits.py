@@ -106,6 +106,16 @@ ARMIJO_C = 1.0e-4
 #: Newton step, far below any step that still changes the residual.
 MAX_BACKTRACKS = 20
 
+#: The monodromy methods whose Jacobian Newton computes only where it is needed (``_newton``): each costs
+#: ``n + 1`` or ``2 n + 1`` flows of the period, against one flow for a trial point.
+LAZY_METHODS = ("fd-central", "fd-forward")
+
+#: The Jacobian of a Newton step with a lazy method: forward differences, ``n + 1`` flows. Its error
+#: (~FD_REL_STEP["fd-forward"] relative, more across lift-off) only slows Newton where it is not far below the
+#: iterate's distance to the orbit; the seeds of a 20-period transient are 1e-2 away (measured, ||F||_2 on the
+#: paper preset's half and full wagons at 100 km/h).
+STEP_METHOD = "fd-forward"
+
 #: Orbit periods simulated before the second Newton run when the first fails: the seed
 #: transient's default (tasks.OrbitSettings); 10 sufficed for the failure it was added for
 #: (empty-wagon half model, 60 -> 75 km/h, |mu_max| = 0.90 at 75 km/h).
@@ -201,12 +211,9 @@ def period_map_jacobian(
     rel_step : float
         The relative step used (0 for the tangent method).
     """
-    if method not in MONODROMY_METHODS:
-        raise ValueError(f"monodromy method: expected one of {MONODROMY_METHODS}, got {method!r}")
+    method = resolve_monodromy(model, method)
     x = np.asarray(x, dtype=float)
     n = x.size
-    if method == "auto":
-        method = "tangent" if isinstance(model, TangentModel) else "fd-central"
     if method == "tangent":
         if not isinstance(model, TangentModel):
             raise TypeError(f"monodromy method 'tangent': engine {model.engine!r} has no flow_tangent")
@@ -224,6 +231,16 @@ def period_map_jacobian(
     else:
         jac = (y[1 : n + 1] - image).T / h
     return image, jac, res.status, res.message, method, rel
+
+
+def resolve_monodromy(model: Model, method: str) -> str:
+    """The monodromy method ``method`` names for ``model``: ``"auto"`` is tangent on a
+    :class:`wagon.model.TangentModel`, else central differences; ``ValueError`` for an unknown name."""
+    if method not in MONODROMY_METHODS:
+        raise ValueError(f"monodromy method: expected one of {MONODROMY_METHODS}, got {method!r}")
+    if method == "auto":
+        return "tangent" if isinstance(model, TangentModel) else "fd-central"
+    return method
 
 
 def _sorted_multipliers(monodromy: np.ndarray) -> np.ndarray:
@@ -397,12 +414,31 @@ def _newton(
     fd_rel_step: float | None,
     max_backtracks: int,
 ) -> _NewtonRun:
-    """Damped Newton on ``P^n(x) - x`` from ``x0`` (the loop of :func:`shoot_orbit`)."""
+    """Damped Newton on ``P^n(x) - x`` from ``x0`` (the loop of :func:`shoot_orbit`).
+
+    With the tangent method the Jacobian comes with each flow, and every accepted point has its own. A
+    finite-difference monodromy costs ``2 n + 1`` (central) or ``n + 1`` (forward) flows of the period, so there
+    the Jacobian is computed only where it is needed (:data:`LAZY_METHODS`): a trial point costs one flow; a
+    step's Jacobian is forward differences (:data:`STEP_METHOD`: it only sets the step, and Newton from it
+    converges as fast where its error is far below the distance to the orbit, Kelley, *Solving Nonlinear
+    Equations with Newton's Method*, SIAM 2003, §5.4); the returned state's Jacobian is the requested method's,
+    so its multipliers are that method's, of the orbit found.
+    """
     x = np.array(x0, dtype=float)
     n = x.size
-    image, M, status, flow_msg, used, rel = period_map_jacobian(model, x, t0, duration, speed, monodromy, fd_rel_step)
+    method = resolve_monodromy(model, monodromy)
+    lazy = method in LAZY_METHODS
+    M: np.ndarray | None = None
+    M_step: np.ndarray | None = None  # the last step's Jacobian (lazy methods)
+    if lazy:
+        image, status, flow_msg = _image(model, x, t0, duration, speed)
+        used, rel = method, 0.0
+    else:
+        image, M, status, flow_msg, used, rel = period_map_jacobian(
+            model, x, t0, duration, speed, method, fd_rel_step
+        )
     if not status.ok:
-        return _NewtonRun(x, M, status, used, rel, math.inf, False, 0,
+        return _NewtonRun(x, np.full((n, n), np.nan), status, used, rel, math.inf, False, 0,
                           f"Newton iteration 0: {_flow_message(status, flow_msg)}")
     r = image - x
     residual = float(np.max(np.abs(r)))
@@ -417,6 +453,12 @@ def _newton(
         if iterations == max_iter:
             message = f"no convergence in {max_iter} Newton iterations (residual {residual:.3g})"
             break
+        if M is None:
+            _, M, st, msg, _, _ = period_map_jacobian(model, x, t0, duration, speed, STEP_METHOD, None)
+            if not st.ok:
+                message = f"Newton iteration {iterations}: step Jacobian: {_flow_message(st, msg)}"
+                M = None
+                break
         try:
             dx = np.linalg.solve(M - np.eye(n), -r)
         except np.linalg.LinAlgError:
@@ -425,24 +467,76 @@ def _newton(
         if not np.all(np.isfinite(dx)):
             message = f"Newton iteration {iterations}: non-finite step (M - I numerically singular)"
             break
-        step = _line_search(model, x, dx, norm2, t0, duration, speed, monodromy, fd_rel_step, max_backtracks)
+        step = _line_search(model, x, dx, norm2, t0, duration, speed, method, fd_rel_step, max_backtracks,
+                            with_jacobian=not lazy)
         if step.failure:
             message = f"Newton iteration {iterations + 1}: {step.failure} (residual {residual:.3g})"
             break
-        x, image, M, used, rel = step.x, step.image, step.jacobian, step.method, step.rel_step
+        x, image = step.x, step.image
+        M_step, M = M, step.jacobian
+        if not lazy:
+            used, rel = step.method, step.rel_step
         r = image - x
         residual = float(np.max(np.abs(r)))
         norm2 = float(np.linalg.norm(r))
+    if lazy:
+        if converged and M_step is not None:
+            x, residual, polished = _polish(model, x, r, M_step, residual, t0, duration, speed)
+            iterations += polished
+        # the returned state's multipliers: its Jacobian by the requested method
+        _, M, st, msg, used, rel = period_map_jacobian(model, x, t0, duration, speed, method, fd_rel_step)
+        if not st.ok:
+            M = np.full((n, n), np.nan)
+            if converged:
+                converged = False
+                message = f"Jacobian at the converged state: {_flow_message(st, msg)}"
+    assert M is not None
     return _NewtonRun(x, M, status, used, rel, residual, converged, iterations, message)
+
+
+def _polish(
+    model: Model, x: np.ndarray, r: np.ndarray, M: np.ndarray, residual: float, t0: float, duration: float,
+    speed: float,
+) -> tuple[np.ndarray, float, int]:
+    """One more step from the converged ``x`` (residual ``r``) with the last step's Jacobian ``M``, kept if it lowers
+    the residual: ``(x, residual, 1)``, else the input and 0.
+
+    Steps with forward-difference Jacobians stop just inside the tolerance (the forward Jacobian's error sets
+    their contraction, ~1e-3 a step), where Newton with the exact or central Jacobian lands far inside it by its
+    quadratic convergence; a residual ``r`` leaves the state ``~(M - I)^-1 r`` off the orbit, which the wagon's
+    multipliers near 1 (|1 - mu| ~ 1e-3) amplify to ~1e-8. One more such step takes it to the flow's round-off
+    (measured on the paper preset's half wagon at 100 km/h: 1.4e-11 to 1.9e-14, as the central method's Newton).
+    """
+    try:
+        dx = np.linalg.solve(M - np.eye(x.size), -r)
+    except np.linalg.LinAlgError:
+        return x, residual, 0
+    if not np.all(np.isfinite(dx)):
+        return x, residual, 0
+    trial = x + dx
+    image, st, _ = _image(model, trial, t0, duration, speed)
+    if not st.ok:
+        return x, residual, 0
+    new = float(np.max(np.abs(image - trial)))
+    return (trial, new, 1) if new < residual else (x, residual, 0)
+
+
+def _image(model: Model, x: np.ndarray, t0: float, duration: float, speed: float) -> tuple[np.ndarray, Status, str]:
+    """``Phi(t0 + duration; t0, x)`` by one flow, with its status and message."""
+    res = model.flow(x[None, :], t0, duration, speed)
+    return np.asarray(res.y, dtype=float)[0], res.status, res.message
 
 
 @dataclass(frozen=True)
 class _Step:
-    """An accepted damped-Newton step (``failure`` empty) or why none was found."""
+    """An accepted damped-Newton step (``failure`` empty) or why none was found.
+
+    ``jacobian`` is the Jacobian at ``x``, or ``None`` when the line search computed none (``with_jacobian``).
+    """
 
     x: np.ndarray
     image: np.ndarray
-    jacobian: np.ndarray
+    jacobian: np.ndarray | None
     method: str
     rel_step: float
     failure: str = ""
@@ -459,35 +553,42 @@ def _line_search(
     monodromy: str,
     fd_rel_step: float | None,
     max_backtracks: int,
+    *,
+    with_jacobian: bool,
 ) -> _Step:
-    """Backtracking on ``||F||_2`` along the Newton direction (see :func:`shoot_orbit`)."""
+    """Backtracking on ``||F||_2`` along the Newton direction (see :func:`shoot_orbit`).
+
+    ``with_jacobian``: the accepted point's Jacobian is computed too (with the full step's flow when that is
+    accepted at once); else every trial is one flow (:func:`_newton`).
+    """
     lam = 1.0
     last = ""
     for k in range(max_backtracks + 1):
         trial = x + lam * dx
-        if k == 0:
+        jac: np.ndarray | None = None
+        used, rel = "", 0.0
+        if k == 0 and with_jacobian:
             image, jac, st, msg, used, rel = period_map_jacobian(
                 model, trial, t0, duration, speed, monodromy, fd_rel_step
             )
         else:
-            res = model.flow(trial[None, :], t0, duration, speed)
-            image, st, msg = np.asarray(res.y, dtype=float)[0], res.status, res.message
+            image, st, msg = _image(model, trial, t0, duration, speed)
         if st.ok:
             new_norm2 = float(np.linalg.norm(image - trial))
             if new_norm2 <= (1.0 - ARMIJO_C * lam) * norm2:
-                if k > 0:
+                if k > 0 and with_jacobian:
                     image, jac, st, msg, used, rel = period_map_jacobian(
                         model, trial, t0, duration, speed, monodromy, fd_rel_step
                     )
                     if not st.ok:
-                        return _Step(x, x, x, "", 0.0, f"Jacobian at the accepted point: {_flow_message(st, msg)}")
+                        return _Step(x, x, None, "", 0.0, f"Jacobian at the accepted point: {_flow_message(st, msg)}")
                 return _Step(trial, image, jac, used, rel)
             last = f"residual not reduced ({new_norm2:.3g} >= {norm2:.3g})"
         else:
             last = _flow_message(st, msg)
         lam *= 0.5
     return _Step(
-        x, x, x, "", 0.0,
+        x, x, None, "", 0.0,
         f"line search failed: no step down to 2^-{max_backtracks} of the Newton step reduced the residual "
         f"(last try: {last})",
     )
