@@ -20,6 +20,7 @@ import numpy as np
 
 from comparison.dynamics.criteria import WHEEL_FORCE_MARGIN_N, RideCriteria
 from comparison.dynamics.results import BifurcationPoint
+from comparison.pipeline.executor import default_workers
 from comparison.pipeline.registry import BASELINE_ENGINE, build_model, engine_spec, trajectory_solver
 from comparison.pipeline.runners import (
     LYAPUNOV_METHODS,
@@ -83,10 +84,12 @@ def _per_dof_mm(model_kind: str, values_si: np.ndarray) -> dict[str, float | Non
     return {n: _finite(to_report_units(n, v)) for n, v in zip(dof_names(model_kind), values_si, strict=True)}
 
 
-def _task_from_args(args: argparse.Namespace, analysis: str, settings: Any, *, tangent: str = "") -> Task:
+def _task_from_args(args: argparse.Namespace, analysis: str, settings: Any, *, tangent: str = "",
+                    flow_workers: int = 1) -> Task:
     """Resolve the shared arguments into a task; every check happens here, before any computation.
 
-    ``tangent`` names the analysis when it uses the exact tangent (the integrator must then be RK4).
+    ``tangent`` names the analysis when it uses the exact tangent (the integrator must then be RK4);
+    ``flow_workers`` is :attr:`comparison.pipeline.tasks.Task.flow_workers`.
     """
     speed = check_speed_kmh(args.speed)
     choice = model_from_args(args)
@@ -103,6 +106,7 @@ def _task_from_args(args: argparse.Namespace, analysis: str, settings: Any, *, t
         analysis=analysis,
         settings=settings,
         solver=solver,
+        flow_workers=flow_workers,
     )
 
 
@@ -233,11 +237,12 @@ def _cmd_orbit_autonomous(args: argparse.Namespace, choice) -> int:
 
 
 def _cmd_orbit(args: argparse.Namespace) -> int:
+    workers = default_workers() if args.workers is None else check_positive_int(args.workers, "workers")
     choice = model_from_args(args)
     if choice.model in LATERAL_KINDS:
-        return _cmd_orbit_autonomous(args, choice)
+        return _cmd_orbit_autonomous(args, choice)  # a cycle's flows stay in one process
     settings = _orbit_settings(args)
-    task = _task_from_args(args, "orbit", settings, tangent="orbit shooting")
+    task = _task_from_args(args, "orbit", settings, tangent="orbit shooting", flow_workers=workers)
     point: OrbitPoint = run_orbit(task, None).result
     payload = orbit_payload(task, point)
     if args.json:
@@ -376,6 +381,12 @@ def register(subparsers: argparse._SubParsersAction, parents: list[argparse.Argu
         "--samples-per-period",
         default=str(PROFILE_SAMPLES_PER_PERIOD),
         help=f"samples per forcing period of the orbit's profile (default {PROFILE_SAMPLES_PER_PERIOD})",
+    )
+    p.add_argument(
+        "--workers",
+        default=None,
+        help="processes that share each finite-difference monodromy's perturbed copies (Exudyn, MuJoCo: the same "
+        "result on any number; default: the number of CPUs)",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_orbit)

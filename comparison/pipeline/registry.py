@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
+from wagon.layout import LATERAL_KINDS
 from wagon.model import MODEL_KINDS, Model, SolverSettings
 from wagon.parameters import WagonParameters
 
@@ -111,6 +112,9 @@ class EngineSpec:
         the dearest chains first.
     distributions : tuple of str
         The third-party distributions the engine runs on (their versions are recorded in the report).
+    split_flow_models : tuple of str
+        The kinds whose factory takes ``flow_workers``: their flows' rows may be split over that many processes
+        with the same bits (:mod:`wagon.split_flow`).
     tolerances : EngineTolerances
         Its engine error's bounds against the baseline (the baseline's own entry bounds round-off between two
         runs of the baseline, e.g. the full wagon against the half one).
@@ -127,6 +131,7 @@ class EngineSpec:
     trajectory_solver: SolverSettings | None = None
     relative_cost: float = 1.0
     distributions: tuple[str, ...] = ()
+    split_flow_models: tuple[str, ...] = ()
     tolerances: EngineTolerances = EngineTolerances()
 
     def __post_init__(self) -> None:
@@ -142,6 +147,8 @@ class EngineSpec:
             raise ValueError(f"engine {self.name!r}: tangent_methods must be among its methods {self.methods}")
         if not self.relative_cost > 0.0:
             raise ValueError(f"engine {self.name!r}: relative_cost: expected a positive number")
+        if not set(self.split_flow_models) <= set(self.models):
+            raise ValueError(f"engine {self.name!r}: split_flow_models must be among its models {self.models}")
 
     @property
     def has_exact_tangent(self) -> bool:
@@ -165,6 +172,9 @@ EXUDYN_RELATIVE_COST = 5.0
 #: the quarter wagon and ~17 us of the full one against ~1 us (python -m benchmarks.mujoco_step_cost).
 MUJOCO_RELATIVE_COST = 10.0
 
+#: The vertical kinds: the ones whose multibody models split a flow's rows over processes (wagon.split_flow).
+VERTICAL_KINDS = tuple(k for k in MODEL_KINDS if k not in LATERAL_KINDS)
+
 #: engine name -> what it offers (see :class:`EngineSpec`). The first entry is the default engine.
 ENGINES: dict[str, EngineSpec] = {
     spec.name: spec
@@ -180,12 +190,12 @@ ENGINES: dict[str, EngineSpec] = {
             name="exudyn", label="Exudyn", factory="mbs_models.exudyn:build_model", source_package="mbs_models/exudyn",
             models=("quarter", "half", "full", "wheelset", "bogie"), kinematics=("exact",),
             methods=("rk44", "dopri5", "genalpha"),
-            relative_cost=EXUDYN_RELATIVE_COST, distributions=("exudyn",),
+            relative_cost=EXUDYN_RELATIVE_COST, distributions=("exudyn",), split_flow_models=VERTICAL_KINDS,
         ),
         EngineSpec(
             name="mujoco", label="MuJoCo", factory="mbs_models.mujoco:build_model", source_package="mbs_models/mujoco",
             models=("quarter", "half", "full", "wheelset", "bogie"), kinematics=("exact",), methods=("rk4",),
-            relative_cost=MUJOCO_RELATIVE_COST, distributions=("mujoco-core",),
+            relative_cost=MUJOCO_RELATIVE_COST, distributions=("mujoco-core",), split_flow_models=VERTICAL_KINDS,
         ),
     )
 }

@@ -36,6 +36,7 @@ import numpy as np
 from comparison.pipeline.registry import ENGINES, build_model, check_engine_options, engine_spec
 from wagon.model import Model, SolverSettings, Status, check_speed, m_s_to_kmh
 from wagon.parameters import WagonParameters
+from wagon.split_flow import check_flow_workers
 
 #: Version of the task identity layout; bump it when :meth:`Task.identity` changes meaning.
 #: 2: the parameters enter by their physics only (``WagonParameters.physics_dict``), without name and description.
@@ -345,6 +346,11 @@ class Task:
     seed_from
         Key of the task whose stored ``end_state`` seeds this one
         (continuation along speed), or ``None``.
+    flow_workers
+        Processes a flow's rows may be split over, on an engine and kind that split them
+        (:attr:`comparison.pipeline.registry.EngineSpec.split_flow_models`; else 1). An execution resource, not
+        part of :meth:`identity`: a split flow gives the same bits (:mod:`wagon.split_flow`). A study runs one task
+        per core and leaves it 1; a command that runs one task (``wagon-study orbit``) gives it the cores.
     """
 
     engine: str
@@ -356,9 +362,11 @@ class Task:
     settings: Any
     solver: SolverSettings | None = None
     seed_from: str | None = None
+    flow_workers: int = 1
 
     def __post_init__(self) -> None:
         check_engine_options(self.engine, self.model, self.kinematics)
+        check_flow_workers(self.flow_workers)
         object.__setattr__(self, "speed_m_s", check_speed(self.speed_m_s))
         if not (dataclasses.is_dataclass(self.settings) and not isinstance(self.settings, type)):
             raise ValueError(f"settings: expected a frozen dataclass instance, got {type(self.settings).__name__}")
@@ -406,8 +414,11 @@ class Task:
         return f"{self.analysis} {self.engine}/{self.model}/{self.kinematics} {self.speed_kmh:g} km/h{seeded}"
 
     def build_model(self) -> Model:
-        """The model this task runs on, built through the registry."""
-        return build_model(self.engine, self.params, self.model, kinematics=self.kinematics, solver=self.solver)
+        """The model this task runs on, built through the registry (with :attr:`flow_workers` where it applies)."""
+        split = self.flow_workers > 1 and self.model in engine_spec(self.engine).split_flow_models
+        options = {"flow_workers": self.flow_workers} if split else {}
+        return build_model(self.engine, self.params, self.model, kinematics=self.kinematics, solver=self.solver,
+                           **options)
 
     @property
     def runner_path(self) -> str:

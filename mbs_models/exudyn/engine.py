@@ -48,6 +48,7 @@ from wagon.model import (
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
+from wagon.split_flow import check_flow_workers, split_flow, splits
 from wagon.track import CosineTrack, RandomTrack, require_period, wagon_track
 
 #: Residual of Exudyn's static solution accepted as an equilibrium, relative to the largest weight.
@@ -65,13 +66,16 @@ class ExudynModel(WagonShape):
         ``method`` one of ``rk44`` (default), ``dopri5``, ``genalpha`` (see :mod:`mbs_models.exudyn.solver`).
     contact_function : {"symbolic", "python", "linear"}
         How the Hertz force is evaluated (see :mod:`mbs_models.exudyn.contact`).
+    flow_workers : int
+        Processes a flow's rows are split over (:mod:`wagon.split_flow`: the same bits); 1 flows them here.
     """
 
     engine = "exudyn"
     kinematics = "exact"
 
     def __init__(
-        self, params: WagonParameters, model: str, solver: SolverSettings, contact_function: str = "symbolic"
+        self, params: WagonParameters, model: str, solver: SolverSettings, contact_function: str = "symbolic",
+        flow_workers: int = 1,
     ) -> None:
         dof_names(model)  # validates model
         if contact_function not in CONTACT_FUNCTIONS:
@@ -82,6 +86,7 @@ class ExudynModel(WagonShape):
         self.model = model
         self.solver = check_method(solver)
         self.contact_function = contact_function
+        self.flow_workers = check_flow_workers(flow_workers)
         self.layout: Layout = layout(params, model)
         track = wagon_track(params, self.layout)
         # A layout with roll or lateral points (the full wagon) is built in 3D (mbs_models.exudyn.spatial).
@@ -352,6 +357,17 @@ class ExudynModel(WagonShape):
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
         """Map each row of ``y0s`` (k, 2 n_dof) from ``t0`` to ``t0 + duration`` (protocol rule 6).
 
+        Split over :attr:`flow_workers` processes when there are enough rows (:func:`wagon.split_flow.splits`),
+        else :meth:`_flow_here`.
+        """
+        if splits(self.flow_workers, np.shape(y0s)[0]):
+            return split_flow(self._flow_here, np.asarray(y0s, dtype=float), t0, duration, speed_m_s,
+                              self.flow_workers)
+        return self._flow_here(y0s, t0, duration, speed_m_s)
+
+    def _flow_here(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
+        """:meth:`flow` in this process.
+
         All ``k`` rows are independent copies of the wagon in one Exudyn
         system, integrated together in one solve (no item couples them; with
         ``dopri5`` they share the adaptive step).
@@ -381,6 +397,7 @@ def build_model(
     kinematics: str | None = "exact",
     solver: SolverSettings | None = None,
     contact_function: str | None = None,
+    flow_workers: int | None = None,
 ) -> ExudynModel | ExudynLateralModel:
     """Build the Exudyn quarter, half or full wagon, or a lateral kind (the registry's ``exudyn`` factory).
 
@@ -397,9 +414,14 @@ def build_model(
     contact_function : {"symbolic", "python", "linear"} or, for a lateral kind, {"compiled", "python"}; or None
         ``None``: the kind's default, ``"symbolic"`` (Hertz) or ``"compiled"`` (creep,
         :mod:`mbs_models.exudyn.lateral`).
+    flow_workers : int or None
+        The vertical kinds' :attr:`ExudynModel.flow_workers` (``None``: 1); a lateral kind flows in one process.
     """
     check_exact_kinematics("Exudyn", kinematics)
     if model in LATERAL_KINDS:
+        if flow_workers not in (None, 1):
+            raise ValueError(f"flow_workers: the lateral kinds flow in one process, got {flow_workers!r}")
         return build_lateral_model(params, model, solver, contact_function)
     return ExudynModel(params, model, solver if solver is not None else DEFAULT_SOLVER,
-                       contact_function if contact_function is not None else "symbolic")
+                       contact_function if contact_function is not None else "symbolic",
+                       1 if flow_workers is None else flow_workers)

@@ -42,6 +42,7 @@ from wagon.model import (
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
+from wagon.split_flow import check_flow_workers, split_flow, splits
 from wagon.track import CosineTrack, RandomTrack, require_period, wagon_track
 
 if TYPE_CHECKING:
@@ -103,12 +104,15 @@ class MujocoModel(WagonShape):
     callback : {"compiled", "python"}
         How MuJoCo evaluates the force elements at each stage (:func:`mbs_models.mujoco.forces.install`):
         the compiled C callback, or the same law in Python (to measure what compiling saves).
+    flow_workers : int
+        Processes a flow's rows are split over (:mod:`wagon.split_flow`: the same bits); 1 flows them here.
     """
 
     engine = "mujoco"
     kinematics = "exact"
 
-    def __init__(self, params: WagonParameters, model: str, solver: SolverSettings, callback: str = "compiled") -> None:
+    def __init__(self, params: WagonParameters, model: str, solver: SolverSettings, callback: str = "compiled",
+                 flow_workers: int = 1) -> None:
         self.layout: Layout = layout(params, model)
         self.layout.check_supported("mujoco", coordinates=COORDINATES)
         track = wagon_track(params, self.layout)
@@ -118,6 +122,7 @@ class MujocoModel(WagonShape):
         self.model = model
         self.solver = check_method(solver)
         self.callback = callback
+        self.flow_workers = check_flow_workers(flow_workers)
         if callback not in CALLBACKS:
             raise ValueError(f"callback: expected one of {', '.join(CALLBACKS)}, got {callback!r}")
         self.track: CosineTrack | RandomTrack = track
@@ -312,6 +317,17 @@ class MujocoModel(WagonShape):
     def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
         """Map each row of ``y0s`` (k, 2 n_dof) from ``t0`` to ``t0 + duration`` (protocol rule 6).
 
+        Split over :attr:`flow_workers` processes when there are enough rows (:func:`wagon.split_flow.splits`),
+        else :meth:`_flow_here`.
+        """
+        if splits(self.flow_workers, np.shape(y0s)[0]):
+            return split_flow(self._flow_here, np.asarray(y0s, dtype=float), t0, duration, speed_m_s,
+                              self.flow_workers)
+        return self._flow_here(y0s, t0, duration, speed_m_s)
+
+    def _flow_here(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
+        """:meth:`flow` in this process.
+
         The rows are integrated one after another in one ``MjData``, each from its own state at ``t0``; the
         last step is a partial one when ``duration`` is not a whole number of steps.
         """
@@ -345,6 +361,7 @@ def build_model(
     kinematics: str | None = "exact",
     solver: SolverSettings | None = None,
     callback: str | None = None,
+    flow_workers: int | None = None,
 ) -> MujocoModel | MujocoLateralModel:
     """Build the MuJoCo quarter, half or full wagon, or a lateral kind (the registry's ``mujoco`` factory).
 
@@ -359,12 +376,16 @@ def build_model(
         ``None``: :data:`DEFAULT_SOLVER` (RK4, ``h <= 1e-4 s``).
     callback : {"compiled", "python"} or None
         ``None``: ``"compiled"``.
+    flow_workers : int or None
+        The vertical kinds' :attr:`MujocoModel.flow_workers` (``None``: 1); a lateral kind flows in one process.
     """
     check_exact_kinematics("MuJoCo", kinematics)
     if model in LATERAL_KINDS:
+        if flow_workers not in (None, 1):
+            raise ValueError(f"flow_workers: the lateral kinds flow in one process, got {flow_workers!r}")
         # imported here: the lateral module builds on this one's stepping (advance, the grid tolerance)
         from mbs_models.mujoco.lateral import build_lateral_model
 
         return build_lateral_model(params, model, solver, callback)
     return MujocoModel(params, model, solver if solver is not None else DEFAULT_SOLVER,
-                       callback if callback is not None else "compiled")
+                       callback if callback is not None else "compiled", 1 if flow_workers is None else flow_workers)
