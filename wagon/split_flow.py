@@ -66,6 +66,23 @@ def split_flow(serial: SerialFlow, y0s: np.ndarray, t0: float, duration: float, 
     return FlowResult(y=y, status=failed.status, message=failed.message)
 
 
+class SplitsFlows:
+    """A model whose ``flow`` splits its rows over :attr:`flow_workers` processes when there are enough of them
+    (:func:`splits`), the same bits as its own one-process flow, :meth:`_flow_here`, which the model implements."""
+
+    flow_workers: int
+
+    def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
+        """Map each row of ``y0s`` (k, 2 n_dof) from ``t0`` to ``t0 + duration`` (protocol rule 6)."""
+        if splits(self.flow_workers, np.shape(y0s)[0]):
+            return split_flow(self._flow_here, np.asarray(y0s, dtype=float), t0, duration, speed_m_s,
+                              self.flow_workers)
+        return self._flow_here(y0s, t0, duration, speed_m_s)
+
+    def _flow_here(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
+        raise NotImplementedError
+
+
 def _pool(workers: int) -> ProcessPoolExecutor:
     pool = _POOLS.get(workers)
     if pool is None:

@@ -48,14 +48,14 @@ from wagon.model import (
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
-from wagon.split_flow import check_flow_workers, split_flow, splits
+from wagon.split_flow import SplitsFlows, check_flow_workers
 from wagon.track import CosineTrack, RandomTrack, require_period, wagon_track
 
 #: Residual of Exudyn's static solution accepted as an equilibrium, relative to the largest weight.
 STATIC_RESIDUAL_LIMIT = 1.0e-9
 
 
-class ExudynModel(WagonShape):
+class ExudynModel(SplitsFlows, WagonShape):
     """The quarter, half or full wagon as an Exudyn multibody system (exact kinematics).
 
     Parameters
@@ -354,19 +354,8 @@ class ExudynModel(WagonShape):
             message=message,
         )
 
-    def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
-        """Map each row of ``y0s`` (k, 2 n_dof) from ``t0`` to ``t0 + duration`` (protocol rule 6).
-
-        Split over :attr:`flow_workers` processes when there are enough rows (:func:`wagon.split_flow.splits`),
-        else :meth:`_flow_here`.
-        """
-        if splits(self.flow_workers, np.shape(y0s)[0]):
-            return split_flow(self._flow_here, np.asarray(y0s, dtype=float), t0, duration, speed_m_s,
-                              self.flow_workers)
-        return self._flow_here(y0s, t0, duration, speed_m_s)
-
     def _flow_here(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
-        """:meth:`flow` in this process.
+        """:meth:`flow` in this process (:class:`wagon.split_flow.SplitsFlows` splits it over processes).
 
         All ``k`` rows are independent copies of the wagon in one Exudyn
         system, integrated together in one solve (no item couples them; with

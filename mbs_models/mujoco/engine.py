@@ -42,7 +42,7 @@ from wagon.model import (
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
-from wagon.split_flow import check_flow_workers, split_flow, splits
+from wagon.split_flow import SplitsFlows, check_flow_workers
 from wagon.track import CosineTrack, RandomTrack, require_period, wagon_track
 
 if TYPE_CHECKING:
@@ -92,7 +92,7 @@ def advance(m: mujoco.MjModel, d: mujoco.MjData, t0: float, h: float, k_from: in
             d.time = t0 + k * h
 
 
-class MujocoModel(WagonShape):
+class MujocoModel(SplitsFlows, WagonShape):
     """The quarter, half or full wagon as a MuJoCo model (exact kinematics).
 
     Parameters
@@ -314,19 +314,8 @@ class MujocoModel(WagonShape):
                           accelerations=accelerations[:done], status=status, state_names=self.state_names,
                           message=message)
 
-    def flow(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
-        """Map each row of ``y0s`` (k, 2 n_dof) from ``t0`` to ``t0 + duration`` (protocol rule 6).
-
-        Split over :attr:`flow_workers` processes when there are enough rows (:func:`wagon.split_flow.splits`),
-        else :meth:`_flow_here`.
-        """
-        if splits(self.flow_workers, np.shape(y0s)[0]):
-            return split_flow(self._flow_here, np.asarray(y0s, dtype=float), t0, duration, speed_m_s,
-                              self.flow_workers)
-        return self._flow_here(y0s, t0, duration, speed_m_s)
-
     def _flow_here(self, y0s: np.ndarray, t0: float, duration: float, speed_m_s: float) -> FlowResult:
-        """:meth:`flow` in this process.
+        """:meth:`flow` in this process (:class:`wagon.split_flow.SplitsFlows` splits it over processes).
 
         The rows are integrated one after another in one ``MjData``, each from its own state at ``t0``; the
         last step is a partial one when ``duration`` is not a whole number of steps.
