@@ -76,7 +76,7 @@ def solve_cost_us(
     y0s = np.repeat(m.static_equilibrium().state()[None, :], n_copies, axis=0)
     grid = m._grid(SPEED_M_S)
     ps = m._system(n_copies, SPEED_M_S, flat_track=False)
-    chunk = ChunkSolver(m.solver, grid)
+    chunk = ChunkSolver(m.solver, grid, mass_inverse_per_body=ps.mass_inverse_per_body)
     if dense_mass:
         chunk.settings.linearSolver.solverType = exu.LinearSolverType.EXUdense
         chunk.settings.timeIntegration.explicit.computeMassMatrixInversePerBody = False

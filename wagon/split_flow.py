@@ -41,6 +41,12 @@ def check_flow_workers(value: object) -> int:
     return value
 
 
+def refuse_split(flow_workers: int | None, what: str) -> None:
+    """``ValueError`` unless ``flow_workers`` asks for one process (``None`` or 1): ``what`` flows in one."""
+    if flow_workers not in (None, 1):
+        raise ValueError(f"flow_workers: {what} flow in one process, got {flow_workers!r}")
+
+
 def splits(workers: int, n_rows: int) -> bool:
     """Whether ``n_rows`` rows are worth splitting over ``workers`` processes (:data:`MIN_ROWS_PER_WORKER`)."""
     return workers > 1 and n_rows >= 2 * MIN_ROWS_PER_WORKER

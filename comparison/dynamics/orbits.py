@@ -347,15 +347,15 @@ def shoot_orbit(
         # Relax towards an attracting orbit by simulation, from the best point Newton reached
         # (the start when it could not even flow that), then shoot again once.
         x_relax = run.x if run.status.ok else x_start
-        res = model.flow(x_relax[None, :], t0, relax_periods * duration, speed)
-        if res.status.ok:
+        relaxed, st, msg = _image(model, x_relax, t0, relax_periods * duration, speed)
+        if st.ok:
             first = run.message
-            run = _newton(np.asarray(res.y, dtype=float)[0], *args)
+            run = _newton(relaxed, *args)
             iterations += run.iterations
             note = f"Newton from the guess failed ({first}); shot again after {relax_periods} periods of simulation"
             message = note if run.converged else f"{note}: {run.message}"
         else:
-            message = f"{run.message}; relaxation by simulation failed: {_flow_message(res.status, res.message)}"
+            message = f"{run.message}; relaxation by simulation failed: {_flow_message(st, msg)}"
     x, M, status, used, rel = run.x, run.jacobian, run.status, run.method, run.rel_step
     residual, converged = run.residual, run.converged
     n = x.size
@@ -455,17 +455,12 @@ def _newton(
             break
         if M is None:
             _, M, st, msg, _, _ = period_map_jacobian(model, x, t0, duration, speed, STEP_METHOD, None)
-            if not st.ok:
+            if not st.ok:  # the returned state's Jacobian is computed below, as for every lazy run
                 message = f"Newton iteration {iterations}: step Jacobian: {_flow_message(st, msg)}"
-                M = None
                 break
-        try:
-            dx = np.linalg.solve(M - np.eye(n), -r)
-        except np.linalg.LinAlgError:
-            message = f"Newton iteration {iterations}: singular M - I (a multiplier at +1): step undefined"
-            break
-        if not np.all(np.isfinite(dx)):
-            message = f"Newton iteration {iterations}: non-finite step (M - I numerically singular)"
+        dx, why = _newton_direction(M, r)
+        if dx is None:
+            message = f"Newton iteration {iterations}: {why}"
             break
         step = _line_search(model, x, dx, norm2, t0, duration, speed, method, fd_rel_step, max_backtracks,
                             with_jacobian=not lazy)
@@ -507,11 +502,8 @@ def _polish(
     multipliers near 1 (|1 - mu| ~ 1e-3) amplify to ~1e-8. One more such step takes it to the flow's round-off
     (measured on the paper preset's half wagon at 100 km/h: 1.4e-11 to 1.9e-14, as the central method's Newton).
     """
-    try:
-        dx = np.linalg.solve(M - np.eye(x.size), -r)
-    except np.linalg.LinAlgError:
-        return x, residual, 0
-    if not np.all(np.isfinite(dx)):
+    dx, _ = _newton_direction(M, r)
+    if dx is None:
         return x, residual, 0
     trial = x + dx
     image, st, _ = _image(model, trial, t0, duration, speed)
@@ -519,6 +511,17 @@ def _polish(
         return x, residual, 0
     new = float(np.max(np.abs(image - trial)))
     return (trial, new, 1) if new < residual else (x, residual, 0)
+
+
+def _newton_direction(M: np.ndarray, r: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """The Newton step ``dx`` of ``(M - I) dx = -r``, or ``None`` and why there is none."""
+    try:
+        dx = np.linalg.solve(M - np.eye(r.size), -r)
+    except np.linalg.LinAlgError:
+        return None, "singular M - I (a multiplier at +1): step undefined"
+    if not np.all(np.isfinite(dx)):
+        return None, "non-finite step (M - I numerically singular)"
+    return dx, ""
 
 
 def _image(model: Model, x: np.ndarray, t0: float, duration: float, speed: float) -> tuple[np.ndarray, Status, str]:

@@ -48,7 +48,7 @@ from wagon.model import (
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
-from wagon.split_flow import SplitsFlows, check_flow_workers
+from wagon.split_flow import SplitsFlows, check_flow_workers, refuse_split
 from wagon.track import CosineTrack, RandomTrack, require_period, wagon_track
 
 #: Residual of Exudyn's static solution accepted as an equilibrium, relative to the largest weight.
@@ -408,8 +408,7 @@ def build_model(
     """
     check_exact_kinematics("Exudyn", kinematics)
     if model in LATERAL_KINDS:
-        if flow_workers not in (None, 1):
-            raise ValueError(f"flow_workers: the lateral kinds flow in one process, got {flow_workers!r}")
+        refuse_split(flow_workers, "the lateral kinds")
         return build_lateral_model(params, model, solver, contact_function)
     return ExudynModel(params, model, solver if solver is not None else DEFAULT_SOLVER,
                        contact_function if contact_function is not None else "symbolic",

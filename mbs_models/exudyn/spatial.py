@@ -125,7 +125,8 @@ def _add_rigid_body(
     """
     own = {_RXYZ_INDEX[c] for c in body.coordinates}
     held = [k for k in range(6) if k not in own]
-    if is_coupled(body):
+    coupled = is_coupled(body)
+    if coupled:
         inertia = [body.roll_inertia_kg_m2, body.yaw_inertia_kg_m2, body.pitch_inertia_kg_m2]
     else:
         turning = [getattr(body, f"{c}_inertia_kg_m2") for c in body.coordinates if c != "z"]
@@ -134,7 +135,7 @@ def _add_rigid_body(
                    body.pitch_inertia_kg_m2 if "pitch" in body.coordinates else spare]
     node = mbs.AddNode(eii.NodeRigidBodyRxyz(referenceCoordinates=[body.s_m, height_m, 0.0, 0.0, 0.0, 0.0]))
     obj = mbs.AddObject(eii.ObjectRigidBody(mass=body.mass_kg, inertia=[*inertia, 0.0, 0.0, 0.0], nodeNumber=node))
-    if is_coupled(body):
+    if coupled:
         mass = np.zeros((6, 6))
         mass[held, held] = HELD_COORDINATE_INERTIA
         mbs.AddObject(eii.ObjectGenericODE2(nodeNumbers=[node], massMatrix=mass, stiffnessMatrix=np.zeros((6, 6)),

@@ -42,7 +42,7 @@ from wagon.model import (
     steps_per_period,
 )
 from wagon.parameters import WagonParameters
-from wagon.split_flow import SplitsFlows, check_flow_workers
+from wagon.split_flow import SplitsFlows, check_flow_workers, refuse_split
 from wagon.track import CosineTrack, RandomTrack, require_period, wagon_track
 
 if TYPE_CHECKING:
@@ -370,8 +370,7 @@ def build_model(
     """
     check_exact_kinematics("MuJoCo", kinematics)
     if model in LATERAL_KINDS:
-        if flow_workers not in (None, 1):
-            raise ValueError(f"flow_workers: the lateral kinds flow in one process, got {flow_workers!r}")
+        refuse_split(flow_workers, "the lateral kinds")
         # imported here: the lateral module builds on this one's stepping (advance, the grid tolerance)
         from mbs_models.mujoco.lateral import build_lateral_model
 
